@@ -181,18 +181,7 @@ impl VectorChannel {
         physics_rate_hz: f64,
         delay_ticks: usize,
     ) -> VectorChannel {
-        let misalign = match (c.misalignment_rad, c.misalignment_matrix) {
-            (_, Some(m)) => Matrix3::from_row_slice(&[
-                m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2],
-            ]),
-            (Some(th), None) => *Rotation3::new(Vector3::from(th)).transpose().matrix(),
-            (None, None) => Matrix3::identity(),
-        };
-        let scale = match (c.scale_factor_ppm, c.scale_factor) {
-            (_, Some(s)) => Vector3::from(s),
-            (Some(ppm), None) => Vector3::from(ppm.map(|p| 1.0 + p * 1e-6)),
-            (None, None) => Vector3::repeat(1.0),
-        };
+        let (misalign, scale) = (c.misalignment(), c.scale());
         let dt = 1.0 / c.rate_hz;
         VectorChannel {
             gain: Matrix3::from_diagonal(&scale) * misalign,

@@ -9,6 +9,7 @@
 //! The defaults are a plausible hobby avionics board: a TDK InvenSense ICM-20948 (accel, gyro,
 //! and its AK09916 magnetometer) and a Bosch BMP388 barometer, calibrated (no bias, scale or
 //! alignment error). The datasheet figures used are named at each default below.
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::marker::PhantomData;
@@ -232,6 +233,25 @@ impl<K: SensorKind> VectorSensorConfig<K> {
     /// Per-sample white-noise standard deviation: density * sqrt(rate / 2).
     pub fn noise_sigma(&self) -> f64 {
         self.noise_density * (self.rate_hz / 2.0).sqrt()
+    }
+
+    /// The misalignment matrix `C` (body to sensor axes): `misalignment_matrix` as given, or
+    /// `R(theta)^T` of `misalignment_rad`, or the identity.
+    pub fn misalignment(&self) -> Matrix3<f64> {
+        match (self.misalignment_rad, self.misalignment_matrix) {
+            (_, Some(m)) => Matrix3::from_fn(|i, j| m[i][j]),
+            (Some(th), None) => *Rotation3::new(Vector3::from(th)).transpose().matrix(),
+            (None, None) => Matrix3::identity(),
+        }
+    }
+
+    /// The per-axis gains `1 + s`.
+    pub fn scale(&self) -> Vector3<f64> {
+        match (self.scale_factor_ppm, self.scale_factor) {
+            (_, Some(s)) => Vector3::from(s),
+            (Some(ppm), None) => Vector3::from(ppm.map(|p| 1.0 + p * 1e-6)),
+            (None, None) => Vector3::repeat(1.0),
+        }
     }
 
     fn check(&self) -> Result<(), String> {
