@@ -318,17 +318,9 @@ pub(crate) fn rms(r: &[f64]) -> f64 {
     (r.iter().map(|x| x * x).sum::<f64>() / r.len() as f64).sqrt()
 }
 
-/// Shrinkage S = 100 (1 - after / before), %.
-pub fn shrinkage_pct(rms_before: f64, rms_after: f64) -> Option<f64> {
-    (rms_before > 0.0).then(|| 100.0 * (1.0 - rms_after / rms_before))
-}
-
-/// Noise-corrected shrinkage S* = 100 (1 - (after^2 - sigma^2) / (before^2 - sigma^2)), %;
-/// `None` when the gap before is within the noise (nothing to shrink).
-pub fn shrinkage_star_pct(rms_before: f64, rms_after: f64, sigma: f64) -> Option<f64> {
-    let d = rms_before * rms_before - sigma * sigma;
-    (d > 0.0).then(|| 100.0 * (1.0 - (rms_after * rms_after - sigma * sigma) / d))
-}
+pub(crate) use super::residuals::{
+    noise_corrected_shrinkage_pct as shrinkage_star_pct, shrinkage_pct,
+};
 
 // ---- the report ----
 
@@ -547,6 +539,7 @@ pub fn diagnose(
         .unwrap_or_default();
     let held_out = held_out(&eng, &selected, &current, &phases, apogee_s);
     let where_ = where_table(log, &al, &phases, &eng, &nom);
+    let flights = *eng.flights.borrow();
     Ok(Diagnosis {
         launch_time_s: al.launch_time_s + nom.tau_s,
         gaps: al
@@ -570,7 +563,7 @@ pub fn diagnose(
         channels,
         held_out,
         indistinguishable: groups,
-        flights: *eng.flights.borrow(),
+        flights,
     })
 }
 
@@ -786,8 +779,8 @@ fn where_table(
         (t >= -eng.cfg.fit_before_launch_s && t <= eng.t_end_s)
             .then(|| tr.reading(c.stream(), &e, t - shift)[c.index_in_stream()])
     };
-    let res = residuals::residuals(log, al, phases, predict);
-    residuals::significant_windows(&res, al, &residuals::ResidualConfig::default())
+    let an = residuals::analyse(log, al, phases, predict, &residuals::ResidualConfig::default());
+    an.windows
         .into_iter()
         .map(|w| WhereOut {
             channel: w.channel.name().to_string(),
@@ -803,15 +796,6 @@ fn where_table(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shrinkage_formulas() {
-        // Hand-computed: before 2, after 1, sigma 0.5: S = 50 %, S* = 100 (1 - 0.75/3.75).
-        assert_eq!(shrinkage_pct(2.0, 1.0), Some(50.0));
-        let s = shrinkage_star_pct(2.0, 1.0, 0.5).unwrap();
-        assert!((s - 80.0).abs() < 1e-12);
-        assert_eq!(shrinkage_star_pct(0.4, 0.3, 0.5), None);
-    }
 
     #[test]
     fn effective_fraction_of_white_and_correlated_series() {

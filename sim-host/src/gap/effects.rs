@@ -150,33 +150,33 @@ impl EffectName {
     }
 
     /// The parameters, their priors and their synthetic ranges.
-    pub fn specs(self) -> &'static [ParamSpec] {
+    pub fn specs(self) -> Vec<ParamSpec> {
         use EffectName::*;
         const INF: f64 = f64::INFINITY;
         match self {
             // A discharge-coefficient error and an initial-pressure error (relative); with the
             // thesis' simplified thrust as nominal the effect also switches to the
             // thermodynamic model.
-            ThrustCurve => &[
+            ThrustCurve => vec![
                 p("cd_scale", "1", (1.0, 0.1), (0.5, 1.5), (0.08, 0.2), true),
                 p("pressure_scale", "1", (1.0, 0.1), (0.5, 1.5), (0.0, 0.0), false),
             ],
             // Steady wind toward north and east (m/s, the air's velocity); synthetic flights
             // add Dryden gusts of W20 = the mean speed.
-            Wind => &[
+            Wind => vec![
                 p("north_mps", "m/s", (0.0, 3.0), (-20.0, 20.0), (1.5, 6.0), true),
                 p("east_mps", "m/s", (0.0, 3.0), (-20.0, 20.0), (0.0, 0.0), false),
             ],
-            CgOffset => &[
+            CgOffset => vec![
                 p("y_m", "m", (0.0, 0.005), (-0.05, 0.05), (0.002, 0.010), true),
                 p("z_m", "m", (0.0, 0.005), (-0.05, 0.05), (0.0, 0.0), false),
             ],
-            ThrustMisalignment => &[
+            ThrustMisalignment => vec![
                 p("pitch_deg", "deg", (0.0, 1.5), (-10.0, 10.0), (0.5, 3.0), true),
                 p("yaw_deg", "deg", (0.0, 1.5), (-10.0, 10.0), (0.0, 0.0), false),
             ],
             // The same mounting offset on all four canards: a roll moment.
-            FinMisalignment => &[p(
+            FinMisalignment => vec![p(
                 "roll_deg",
                 "deg",
                 (0.0, 1.5),
@@ -184,20 +184,20 @@ impl EffectName {
                 (0.5, 3.0),
                 true,
             )],
-            Drag => &[p("scale", "1", (1.0, 0.2), (0.2, 4.0), (0.15, 0.4), true)],
-            AccelBias => &[
+            Drag => vec![p("scale", "1", (1.0, 0.2), (0.2, 4.0), (0.15, 0.4), true)],
+            AccelBias => vec![
                 p("x_mps2", "m/s^2", (0.0, 0.3), (-5.0, 5.0), (0.1, 0.5), true),
                 p("y_mps2", "m/s^2", (0.0, 0.3), (-5.0, 5.0), (0.0, 0.0), false),
                 p("z_mps2", "m/s^2", (0.0, 0.3), (-5.0, 5.0), (0.0, 0.0), false),
             ],
-            AccelScale => &[p("scale_error", "1", (0.0, 0.03), (-0.3, 0.3), (0.01, 0.05), true)],
+            AccelScale => vec![p("scale_error", "1", (0.0, 0.03), (-0.3, 0.3), (0.01, 0.05), true)],
             // The whole IMU board turned (accelerometer, gyro and magnetometer alike).
-            SensorMisalignment => &[
+            SensorMisalignment => vec![
                 p("x_deg", "deg", (0.0, 2.0), (-10.0, 10.0), (0.0, 0.0), false),
                 p("y_deg", "deg", (0.0, 2.0), (-10.0, 10.0), (1.0, 4.0), true),
                 p("z_deg", "deg", (0.0, 2.0), (-10.0, 10.0), (0.0, 0.0), false),
             ],
-            TimeOffset => &[p(
+            TimeOffset => vec![p(
                 "latency_s",
                 "s",
                 (0.0, 0.1),
@@ -205,7 +205,7 @@ impl EffectName {
                 (0.05, 0.5),
                 false,
             )],
-            RailFriction => &[p("mu", "1", (0.0, 0.2), (0.0, INF), (0.1, 0.4), false)],
+            RailFriction => vec![p("mu", "1", (0.0, 0.2), (0.0, INF), (0.1, 0.4), false)],
         }
     }
 

@@ -1,7 +1,7 @@
 //! The error model of one sensor channel (three-axis or scalar), its drift-free schedule and
 //! its random streams. Built once; `measure` does no allocation.
 use super::config::{BaroConfig, SensorKind, VectorSensorConfig};
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
