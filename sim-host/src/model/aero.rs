@@ -42,6 +42,17 @@ pub struct AeroConfig {
     /// Geometry for `lift = { type = "barrowman" }`.
     #[serde(default)]
     pub geometry: Option<barrowman::GeometryConfig>,
+    /// Factor on the axial (drag) coefficients of the drag model (C_A0, C_A_alpha, C_A_beta,
+    /// the Mach table's C_D or the sphere's C_D), default 1.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub drag_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 /// Axial-force models.
@@ -266,6 +277,33 @@ impl Aero {
                     return Err(format!("drag.cd: must be >= 0, got {cd}"));
                 }
                 Drag::AlongVelocity { cd }
+            }
+        };
+        let k = cfg.drag_scale;
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(format!("drag_scale: must be >= 0, got {k}"));
+        }
+        let drag = if k == 1.0 {
+            drag
+        } else {
+            match drag {
+                Drag::Constant {
+                    ca0,
+                    ca_alpha,
+                    ca_beta,
+                } => Drag::Constant {
+                    ca0: ca0 * k,
+                    ca_alpha: ca_alpha * k,
+                    ca_beta: ca_beta * k,
+                },
+                Drag::MachTable {
+                    power_on,
+                    power_off,
+                } => Drag::MachTable {
+                    power_on: power_on.scaled(k),
+                    power_off: power_off.scaled(k),
+                },
+                Drag::AlongVelocity { cd } => Drag::AlongVelocity { cd: cd * k },
             }
         };
         let lift = match &cfg.lift {

@@ -57,6 +57,14 @@ pub struct MachTable {
 }
 
 impl MachTable {
+    /// The same table with every C_D multiplied by `k`.
+    pub fn scaled(&self, k: f64) -> MachTable {
+        MachTable {
+            mach: self.mach.clone(),
+            cd: self.cd.iter().map(|c| c * k).collect(),
+        }
+    }
+
     /// Table from `(mach, cd)` points; errors name the (1-based) point and the reason.
     pub fn from_points(points: &[(f64, f64)]) -> Result<Self, String> {
         let mut table = Self {

@@ -229,7 +229,18 @@ impl Model {
                 let r_gim = Vector3::new(x_cg - tvc.gimbal_from_nose_m, 0.0, 0.0);
                 (f, r_gim.cross(&f))
             }
-            None => (Vector3::new(pout.thrust_n, 0.0, 0.0), Vector3::zeros()),
+            None if veh.thrust_misalignment_rad == [0.0, 0.0] => {
+                (Vector3::new(pout.thrust_n, 0.0, 0.0), Vector3::zeros())
+            }
+            // A fixed misalignment: eq. 3.72-3.73 with the angles of the mounting error, at the
+            // nozzle.
+            None => {
+                let [dt, dp] = veh.thrust_misalignment_rad;
+                let t = pout.thrust_n;
+                let f = Vector3::new(t * dp.cos() * dt.cos(), t * dp.sin(), t * dt.sin());
+                let r_noz = Vector3::new(x_cg - veh.propulsion.nozzle_from_nose_m(), 0.0, 0.0);
+                (f, r_noz.cross(&f))
+            }
         };
 
         // Aerodynamics (eq. 3.48-3.68) and fins (3.4.3).
@@ -258,7 +269,13 @@ impl Model {
         let f_b = aero.force_b_n + f_thr + fin.force_b_n;
         // eq. 3.23
         let mut a_eci = c_b_to_eci * f_b / m + g_eci;
-        let m_b = aero.moment_b_nm + m_thr + fin.moment_b_nm;
+        let mut m_b = aero.moment_b_nm + m_thr + fin.moment_b_nm;
+        if veh.dry_cg_offset_yz_m != [0.0, 0.0] {
+            // Forces acting on the body axis have the extra moment r_axis x F about a c.g.
+            // off the axis by e: r_axis = -e (the uneven mass, CONVENTIONS.md).
+            let [ey, ez] = veh.cg_offset_yz_m(m);
+            m_b += Vector3::new(0.0, -ey, -ez).cross(&f_b);
+        }
         // eq. 3.30 with the inertia tensor's rate: J w_dot = M - w x (J w) - J_dot w
         let j = mp.inertia_kgm2;
         let j_inv = j.try_inverse().unwrap_or_else(Matrix3::zeros);

@@ -13,3 +13,6 @@ pub mod sequence;
 pub mod sim;
 pub mod vehicle;
 pub mod wind;
+
+#[cfg(test)]
+mod extension_tests;

@@ -7,7 +7,7 @@ use super::frames::{self, dcm_eci_to_ecf, quat_from_dcm_b_to_ref, quat_from_eule
 use super::integrate::{rk4_step, DormandPrince, Tolerance};
 use super::sequence::Commands;
 use super::vehicle::Vehicle;
-use super::wind::{Wind, WindConfig};
+use super::wind::{Dryden, TurbulenceConfig, Turbulent, Wind, WindConfig};
 use nalgebra::{Matrix3, Quaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -100,6 +100,9 @@ pub struct SiteConfig {
     pub planet: PlanetConfig,
     #[serde(default)]
     pub wind: WindConfig,
+    /// `[turbulence]`: Dryden gusts (MIL-F-8785C, low altitude) on top of the mean wind.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turbulence: Option<TurbulenceConfig>,
 }
 
 fn default_date() -> String {
@@ -121,6 +124,7 @@ impl Default for SiteConfig {
             rail_friction_coefficient: 0.0,
             planet: PlanetConfig::default(),
             wind: WindConfig::None,
+            turbulence: None,
         }
     }
 }
@@ -168,6 +172,9 @@ impl SiteConfig {
         if !(self.rail_friction_coefficient.is_finite() && self.rail_friction_coefficient >= 0.0) {
             return Err("rail_friction_coefficient`: must be >= 0".into());
         }
+        if let Some(t) = &self.turbulence {
+            Dryden::new(t).map_err(|e| format!("turbulence.{}", e.replacen(": ", "`: ", 1)))?;
+        }
         if parse_date(&self.date).is_none() {
             return Err(format!("date`: must be YYYY-MM-DD, got \"{}\"", self.date));
         }
@@ -178,7 +185,11 @@ impl SiteConfig {
     pub fn model(&self, vehicle: Vehicle) -> Result<Model, String> {
         self.check().map_err(|e| format!("key `{e}"))?;
         let planet = self.planet.build()?;
-        let wind = Wind::from_config(&self.wind).map_err(|e| format!("wind.{e}"))?;
+        let mut wind = Wind::from_config(&self.wind).map_err(|e| format!("wind.{e}"))?;
+        if let Some(t) = &self.turbulence {
+            let dryden = Dryden::new(t).map_err(|e| format!("turbulence.{e}"))?;
+            wind = Wind::Turbulent(Box::new(Turbulent { mean: wind, dryden }));
+        }
         let (az, el) = (
             self.rail_azimuth_deg.to_radians(),
             self.rail_elevation_deg.to_radians(),
@@ -576,6 +587,13 @@ impl Flight {
     /// Bookkeeping after a step: events, mode changes, extremes.
     fn finish_step(&mut self, t0: f64, x0: State, t1: f64, x1: State) {
         let l0 = self.loads;
+        // Turbulence: one gust draw per step, held over the next one.
+        if let Wind::Turbulent(_) = self.model.wind {
+            let agl = l0.alt_m - self.model.ground_alt_m;
+            self.model
+                .wind
+                .advance(t1 - t0, l0.airspeed_mps, l0.alt_m, agl);
+        }
         let (_, mut l1) = self.model.derivative(t1, &x1, self.mode, &self.inputs);
         self.t_s = t1;
         self.x = x1;

@@ -53,6 +53,20 @@ pub struct StructureConfig {
     /// end. Without it the vehicle is guided until its tail has moved the rail's length.
     #[serde(default)]
     pub rail_button_from_nose_m: Option<f64>,
+    /// Lateral offset of the dry c.g. off the body axis, body [y, z] (the "uneven mass"):
+    /// thrust, aerodynamic and fin forces acting on the axis then have a moment about the
+    /// c.g. Default [0, 0].
+    #[serde(default, skip_serializing_if = "is_zero2")]
+    pub cg_offset_m: [f64; 2],
+    /// Fixed thrust-axis misalignment [pitch d_theta, yaw d_psi] in degrees, the signs of the
+    /// TVC angles (eq. 3.72): a positive pitch pushes the tail toward +z and pitches the nose
+    /// up. Default [0, 0].
+    #[serde(default, skip_serializing_if = "is_zero2")]
+    pub thrust_misalignment_deg: [f64; 2],
+}
+
+fn is_zero2(v: &[f64; 2]) -> bool {
+    *v == [0.0, 0.0]
 }
 
 /// `[tvc]`: gimballed nozzle (eq. 3.72-3.73).
@@ -81,6 +95,10 @@ pub struct Vehicle {
     pub diameter_m: f64,
     pub imu_from_nose_m: f64,
     pub rail_button_from_nose_m: Option<f64>,
+    /// The dry c.g.'s lateral offset off the body axis, body [y, z].
+    pub dry_cg_offset_yz_m: [f64; 2],
+    /// Fixed thrust misalignment [d_theta (pitch), d_psi (yaw)].
+    pub thrust_misalignment_rad: [f64; 2],
     pub propulsion: Propulsion,
     pub aero: Aero,
     pub fins: Option<Fins>,
@@ -331,6 +349,21 @@ impl Vehicle {
             on_body("station_from_nose_m", f.station_from_nose_m)
                 .map_err(|e| ("fins".to_string(), e))?;
         }
+        for (i, e) in s.cg_offset_m.iter().enumerate() {
+            if !(e.is_finite() && e.abs() < 0.5 * s.diameter_m) {
+                return Err(st(format!(
+                    "cg_offset_m[{i}]: must lie inside the body (|offset| < diameter_m / 2 = {}), got {e}",
+                    0.5 * s.diameter_m
+                )));
+            }
+        }
+        for (i, a) in s.thrust_misalignment_deg.iter().enumerate() {
+            if !(a.is_finite() && a.abs() < 45.0) {
+                return Err(st(format!(
+                    "thrust_misalignment_deg[{i}]: must be a finite angle below 45 deg, got {a}"
+                )));
+            }
+        }
         for (i, j) in s.inertia_kgm2.iter().enumerate() {
             pos(&format!("inertia_kgm2[{i}]"), *j).map_err(st)?;
         }
@@ -386,6 +419,8 @@ impl Vehicle {
             description: cfg.description.clone(),
             default_site: cfg.default_site.clone(),
             rail_button_from_nose_m: s.rail_button_from_nose_m,
+            dry_cg_offset_yz_m: s.cg_offset_m,
+            thrust_misalignment_rad: s.thrust_misalignment_deg.map(f64::to_radians),
             dry: MassProps {
                 mass_kg: s.mass_kg,
                 cg_from_nose_m: s.cg_from_nose_m,
@@ -400,6 +435,50 @@ impl Vehicle {
             tvc,
             sensors: cfg.sensors.clone(),
         })
+    }
+
+    /// The lateral c.g. offset's extra parallel-axis inertia and its rate, for a propellant of
+    /// mass `m_p` on the axis at station `x_p` (rates `dm_p`, `dx_p`).
+    fn lateral_offset_inertia(
+        &self,
+        m_p: f64,
+        x_p: f64,
+        dm_p: f64,
+        dx_p: f64,
+    ) -> (Matrix3<f64>, Matrix3<f64>) {
+        let d = &self.dry;
+        let [ey, ez] = self.dry_cg_offset_yz_m;
+        let m = d.mass_kg + m_p;
+        // Positions in body axes from the nose tip (x = -station), and the total c.g.
+        let p_d = Vector3::new(-d.cg_from_nose_m, ey, ez);
+        let p_p = Vector3::new(-x_p, 0.0, 0.0);
+        let p = (p_d * d.mass_kg + p_p * m_p) / m;
+        let dp_p = Vector3::new(-dx_p, 0.0, 0.0);
+        let dp = (p_p * dm_p + dp_p * m_p - p * dm_p) / m;
+        // |r|^2 I - r r^T and its rate.
+        let t = |r: &Vector3<f64>| Matrix3::identity() * r.norm_squared() - r * r.transpose();
+        let dt = |r: &Vector3<f64>, dr: &Vector3<f64>| {
+            Matrix3::identity() * (2.0 * r.dot(dr)) - dr * r.transpose() - r * dr.transpose()
+        };
+        let full = t(&p_d) * d.mass_kg + t(&p_p) * m_p - t(&p) * m;
+        let d_full = t(&p_p) * dm_p + dt(&p_p, &dp_p) * m_p - t(&p) * dm_p - dt(&p, &dp) * m;
+        // The axial-only version (what `mass_props` already added).
+        let ax = |v: &Vector3<f64>| Vector3::new(v.x, 0.0, 0.0);
+        let axial = t(&ax(&p_d)) * d.mass_kg + t(&p_p) * m_p - t(&ax(&p)) * m;
+        let d_axial =
+            t(&p_p) * dm_p + dt(&p_p, &dp_p) * m_p - t(&ax(&p)) * dm_p - dt(&ax(&p), &ax(&dp)) * m;
+        (full - axial, d_full - d_axial)
+    }
+
+    /// The total c.g.'s lateral offset off the body axis, body [y, z], for a total mass
+    /// `mass_kg` (the propellant sits on the axis).
+    #[inline]
+    pub fn cg_offset_yz_m(&self, mass_kg: f64) -> [f64; 2] {
+        let k = self.dry.mass_kg / mass_kg;
+        [
+            k * self.dry_cg_offset_yz_m[0],
+            k * self.dry_cg_offset_yz_m[1],
+        ]
     }
 
     /// Total mass properties about the current c.g. and the rate of the inertia tensor
@@ -422,7 +501,16 @@ impl Vehicle {
         let d_shift = dm_p * p.cg_from_nose_m.powi(2) + 2.0 * p.mass_kg * p.cg_from_nose_m * dx_p
             - dm * x_cg * x_cg
             - 2.0 * m * x_cg * dx_cg;
-        let j_dot = dj_p + lateral * d_shift;
+        let mut j_dot = dj_p + lateral * d_shift;
+        let mut j = j;
+        if self.dry_cg_offset_yz_m != [0.0, 0.0] {
+            // The lateral offset's part of the parallel-axis theorem (the axial part is above):
+            // sum_i m_i (|d_i|^2 I - d_i d_i^T) over dry and propellant, d_i from the total
+            // c.g., minus the axial-only terms already added.
+            let (jl, djl) = self.lateral_offset_inertia(p.mass_kg, p.cg_from_nose_m, dm_p, dx_p);
+            j += jl;
+            j_dot += djl;
+        }
         (
             MassProps {
                 mass_kg: m,
