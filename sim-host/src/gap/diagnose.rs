@@ -125,7 +125,7 @@ impl Engine<'_> {
     fn scenario(&self, set: &[(EffectName, Vec<f64>)]) -> Result<Scenario, String> {
         let mut sc = self.base.clone();
         for (e, p) in set {
-            e.apply(p, &mut sc)?;
+            e.apply(&full_values(*e, p), &mut sc)?;
         }
         Ok(sc)
     }
@@ -218,7 +218,7 @@ impl Engine<'_> {
         let mut params: Vec<Param> = Vec::new();
         let mut sizes = Vec::new();
         for e in effects {
-            let mut ps: Vec<Param> = e.fit_params();
+            let mut ps: Vec<Param> = fit_params(*e);
             if let Some(st) = start.and_then(|s| s.iter().find(|(n, _)| n == e)) {
                 for (p, v) in ps.iter_mut().zip(&st.1) {
                     // Start from the earlier fit: move the prior's centre there for the
@@ -247,7 +247,7 @@ impl Engine<'_> {
         // Judge the priors at their true centres (the search may have moved them).
         let chi2_prior: f64 = set
             .iter()
-            .flat_map(|(e, v)| e.fit_params().into_iter().zip(v.clone()))
+            .flat_map(|(e, v)| fit_params(*e).into_iter().zip(v.clone()))
             .map(|(p, v)| ((v - p.prior_mean) / p.prior_sigma).powi(2))
             .sum();
         let n = self.residuals(&set, tau, subset, false)?.len();
@@ -267,6 +267,7 @@ impl Engine<'_> {
 fn suite_errors(sc: &Scenario) -> SuiteErrors {
     let mut e = SuiteErrors::from_config(&sc.sensors);
     e.accel.latency_s += sc.latency_s;
+    e.gyro.latency_s += sc.latency_s;
     e
 }
 
@@ -409,16 +410,78 @@ pub struct Diagnosis {
 }
 
 fn param_out(e: EffectName, v: &[f64], s: &[f64]) -> Vec<ParamOut> {
-    e.fit_params()
+    fitted(e)
         .iter()
         .zip(v.iter().zip(s))
-        .map(|(p, (v, s))| ParamOut {
-            name: p.name.clone(),
-            unit: e.param_unit(&p.name).to_string(),
+        .map(|(i, (v, s))| ParamOut {
+            name: e.params()[*i].key.to_string(),
+            unit: e.params()[*i].unit.to_string(),
             value: *v,
             sigma: *s,
         })
         .collect()
+}
+
+/// The parameters of an effect the fit frees (indices into [`EffectName::params`]); the rest
+/// stay neutral: the turbulence intensity (a realisation cannot be fitted, only its mean
+/// wind shows) and the clock offset (the alignment and the launch refinement find it).
+pub fn fitted(e: EffectName) -> Vec<usize> {
+    (0..e.params().len())
+        .filter(|i| !matches!(e.params()[*i].key, "w20_mps" | "clock_offset_s"))
+        .collect()
+}
+
+/// The fit's priors and bounds of an effect's freed parameters: the catalogue's prior, bounds
+/// at 8 prior sigmas and where the parameter stops being physical.
+pub fn fit_params(e: EffectName) -> Vec<Param> {
+    fitted(e)
+        .into_iter()
+        .map(|i| {
+            let p = &e.params()[i];
+            let (mut lo, mut hi) = (
+                p.prior_mean - 8.0 * p.prior_sigma,
+                p.prior_mean + 8.0 * p.prior_sigma,
+            );
+            match p.key {
+                "mu" | "latency_s" => lo = lo.max(0.0),
+                "scale" | "cd_scale" | "p0_scale" => lo = lo.max(0.05),
+                _ => {}
+            }
+            if p.key == "cd_scale" {
+                hi = hi.min(1.2);
+            }
+            Param::new(p.key, p.prior_mean, p.prior_sigma, lo, hi)
+        })
+        .collect()
+}
+
+/// All of an effect's parameter values from the freed ones (the rest neutral).
+pub fn full_values(e: EffectName, v: &[f64]) -> Vec<f64> {
+    let mut all = e.neutral();
+    for (i, x) in fitted(e).into_iter().zip(v) {
+        all[i] = *x;
+    }
+    all
+}
+
+/// Whether an effect can show in this log of this scenario at all.
+fn applicable(e: EffectName, sc: &Scenario, log: &FlightLog) -> bool {
+    match e {
+        EffectName::RailFriction => sc.site.rail_elevation_deg < 89.0,
+        EffectName::FinMisalignment => sc.vehicle.fins.is_some(),
+        EffectName::ThrustMisalignment => sc.vehicle.tvc.is_none(),
+        EffectName::ThrustCurve => matches!(
+            sc.vehicle.propulsion,
+            crate::model::propulsion::PropulsionConfig::Water(_)
+                | crate::model::propulsion::PropulsionConfig::WaterThesis(_)
+        ),
+        // The IMU's latency shows only against a stream that does not share it.
+        EffectName::TimeOffset => log
+            .streams
+            .iter()
+            .any(|s| matches!(s.stream, Stream::Baro | Stream::Mag) && !s.is_empty()),
+        _ => true,
+    }
 }
 
 fn channel_of(stream: Stream, k: usize) -> Channel {
@@ -449,7 +512,7 @@ pub fn diagnose(
     // Round 1: every candidate alone.
     let mut singles: Vec<(FittedSet, f64)> = Vec::new();
     for e in EffectName::ALL {
-        if !e.applicable(nominal) {
+        if !applicable(e, nominal, log) {
             continue;
         }
         if let Some(fs) = eng.fit_set(&[e], None, Subset::All) {
@@ -483,7 +546,7 @@ pub fn diagnose(
     while selected.len() < cfg.max_effects {
         let mut cands: Vec<(FittedSet, f64)> = Vec::new();
         for e in EffectName::ALL {
-            if selected.contains(&e) || !e.applicable(nominal) {
+            if selected.contains(&e) || !applicable(e, nominal, log) {
                 continue;
             }
             let fs = if selected.is_empty() {
