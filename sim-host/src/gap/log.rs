@@ -916,6 +916,26 @@ t_s,ax_mps2,ay_mps2,az_mps2,gx_radps,gy_radps,gz_radps,p_pa,note
     }
 
     #[test]
+    fn the_documented_example_parses() {
+        let doc = include_str!("../../../docs/flight-log.md");
+        let block = doc.split("```").nth(1).unwrap().trim_start_matches('\n');
+        let log = FlightLog::parse(block, "docs/flight-log.md").unwrap();
+        assert_eq!(log.meta.accel_range_mps2, Some(156.9));
+        assert_eq!(log.meta.extra.len(), 1);
+        assert_eq!(log.rows_t_s.len(), 7);
+        let n = |s: Stream| log.stream(s).unwrap().len();
+        assert_eq!(
+            (
+                n(Stream::Accel),
+                n(Stream::Gyro),
+                n(Stream::Mag),
+                n(Stream::Baro)
+            ),
+            (6, 7, 3, 2)
+        );
+    }
+
+    #[test]
     fn round_trip_is_exact() {
         let log = FlightLog::parse(EXAMPLE, "ex.csv").unwrap();
         let text = log.to_text();
