@@ -244,6 +244,15 @@ enum NoLaunch {
     Never(String),
 }
 
+/// How far `x` lies beyond the pad level `med` in direction `dir` (0: either way).
+fn excursion(x: f64, med: f64, dir: f64) -> f64 {
+    if dir == 0.0 {
+        (x - med).abs()
+    } else {
+        (x - med) * dir
+    }
+}
+
 /// The first sustained excursion of `v` beyond its pad level, refined to the onset.
 /// `dir` is +1 (rises), -1 (drops) or 0 (either). `sqrt_extrapolate` takes the onset back by
 /// fitting sqrt(excursion) linear in time (a constant-acceleration climb seen by a baro).
@@ -268,14 +277,7 @@ fn detect(
     };
     let sig = sig.max(smallest_step(&v[..n_first]) / 12f64.sqrt());
     let thr = (cfg.launch_sigma * sig).max(min_excursion);
-    let exc = |x: f64| {
-        let d = x - med;
-        if dir == 0.0 {
-            d.abs()
-        } else {
-            d * dir
-        }
-    };
+    let exc = |x: f64| excursion(x, med, dir);
     let period = median_period(t).unwrap_or(0.0);
     let need = SUSTAIN_MIN_SAMPLES.max((cfg.sustain_s / period.max(1e-12)).ceil() as usize);
     let found = (0..v.len().saturating_sub(need - 1))
@@ -293,14 +295,7 @@ fn detect(
     // Pad statistics again, from the samples before the excursion.
     let (med, sig) = median_mad_sigma(&v[..i]).unwrap_or((med, sig));
     let sig = sig.max(smallest_step(&v[..i]) / 12f64.sqrt());
-    let exc = |x: f64| {
-        let d = x - med;
-        if dir == 0.0 {
-            d.abs()
-        } else {
-            d * dir
-        }
-    };
+    let exc = |x: f64| excursion(x, med, dir);
     let onset = cfg.onset_sigma * sig;
     let mut j = i;
     while j > 0 && exc(v[j - 1]) > onset {

@@ -403,41 +403,37 @@ impl Metadata {
 
     /// The `key=value` pairs in writing order (known keys first, then the unknown ones).
     pub fn pairs(&self) -> Vec<(String, String)> {
-        let mut out = Vec::new();
-        let mut num = |k: &str, v: Option<f64>| {
-            if let Some(x) = v {
-                let mut s = String::new();
-                push_number(&mut s, x);
-                out.push((k.to_string(), s));
-            }
-        };
-        num("lat_deg", self.lat_deg);
-        num("lon_deg", self.lon_deg);
-        num("alt_m", self.alt_m);
-        let mut out2 = Vec::new();
-        if let Some(d) = &self.date {
-            out2.push(("date".to_string(), d.clone()));
-        }
-        let mut num2 = |k: &str, v: Option<f64>| {
-            if let Some(x) = v {
-                let mut s = String::new();
-                push_number(&mut s, x);
-                out2.push((k.to_string(), s));
-            }
-        };
-        num2("rail_azimuth_deg", self.rail_azimuth_deg);
-        num2("rail_elevation_deg", self.rail_elevation_deg);
-        num2("accel_range_mps2", self.accel_range_mps2);
-        num2("gyro_range_radps", self.gyro_range_radps);
-        num2("mag_range_ut", self.mag_range_ut);
-        if let Some([lo, hi]) = self.baro_range_pa {
+        let text = |x: f64| {
             let mut s = String::new();
-            push_number(&mut s, lo);
-            s.push(':');
-            push_number(&mut s, hi);
-            out2.push(("baro_range_pa".to_string(), s));
+            push_number(&mut s, x);
+            s
+        };
+        let numbers = |keys: &[(&str, Option<f64>)]| -> Vec<(String, String)> {
+            keys.iter()
+                .filter_map(|(k, v)| v.map(|x| (k.to_string(), text(x))))
+                .collect()
+        };
+        let mut out = numbers(&[
+            ("lat_deg", self.lat_deg),
+            ("lon_deg", self.lon_deg),
+            ("alt_m", self.alt_m),
+        ]);
+        if let Some(d) = &self.date {
+            out.push(("date".to_string(), d.clone()));
         }
-        out.extend(out2);
+        out.extend(numbers(&[
+            ("rail_azimuth_deg", self.rail_azimuth_deg),
+            ("rail_elevation_deg", self.rail_elevation_deg),
+            (Stream::Accel.range_key(), self.accel_range_mps2),
+            (Stream::Gyro.range_key(), self.gyro_range_radps),
+            (Stream::Mag.range_key(), self.mag_range_ut),
+        ]));
+        if let Some([lo, hi]) = self.baro_range_pa {
+            out.push((
+                Stream::Baro.range_key().to_string(),
+                format!("{}:{}", text(lo), text(hi)),
+            ));
+        }
         out.extend(self.extra.iter().cloned());
         out
     }
@@ -952,6 +948,12 @@ t_s,ax_mps2,ay_mps2,az_mps2,gx_radps,gy_radps,gz_radps,p_pa,note
         let f = FlightLog::read(&p).unwrap();
         std::fs::remove_file(&p).ok();
         assert_eq!(f.streams, log.streams);
+        // Every known key round-trips, in the documented order.
+        let t = "# zz=1\n# baro_range_pa=30000:125000.5\n# mag_range_ut=4900\n# gyro_range_radps=34.9\n# accel_range_mps2=156.9\n# rail_elevation_deg=85\n# date=2020-02-29\n# lat_deg=-33.5\nt_s,ax_mps2,ay_mps2,az_mps2\n0,1,2,3\n";
+        let m = FlightLog::parse(t, "m.csv").unwrap();
+        let text = m.to_text();
+        assert!(text.starts_with("# lat_deg=-33.5\n# date=2020-02-29\n# rail_elevation_deg=85\n# accel_range_mps2=156.9\n# gyro_range_radps=34.9\n# mag_range_ut=4900\n# baro_range_pa=30000:125000.5\n# zz=1\n"), "{text}");
+        assert_eq!(FlightLog::parse(&text, "m.csv").unwrap().meta, m.meta);
         // Awkward values survive bit for bit.
         let vals = [0.1 + 0.2, -1e-300, 123456789.12345679, 5e-324, -0.0];
         let s = Series {
@@ -1251,17 +1253,6 @@ t_s,ax_mps2,ay_mps2,az_mps2,gx_radps,gy_radps,gz_radps,p_pa,note
         use proptest::prelude::*;
 
         const TOKENS: &[&str] = &[
-            "t_s",
-            "ax_mps2",
-            "ay_mps2",
-            "az_mps2",
-            "gx_radps",
-            "gy_radps",
-            "gz_radps",
-            "mx_ut",
-            "my_ut",
-            "mz_ut",
-            "p_pa",
             "truth_t_s",
             ",",
             ",",
@@ -1291,6 +1282,14 @@ t_s,ax_mps2,ay_mps2,az_mps2,gx_radps,gy_radps,gz_radps,p_pa,note
             "\u{e9}",
         ];
 
+        /// The format's own words: the sensor columns, `t_s` and the tokens above.
+        fn tokens() -> Vec<&'static str> {
+            let mut t: Vec<&'static str> = Channel::ALL.iter().map(|c| c.name()).collect();
+            t.push("t_s");
+            t.extend_from_slice(TOKENS);
+            t
+        }
+
         /// (dt, accel, gyro, baro) per row.
         type Row = (f64, [f64; 3], Option<[f64; 3]>, Option<f64>);
 
@@ -1318,7 +1317,7 @@ t_s,ax_mps2,ay_mps2,az_mps2,gx_radps,gy_radps,gz_radps,p_pa,note
             /// Random text from the format's own tokens and arbitrary bytes: Ok or Err, never a
             /// panic, and an error always names a line of the text.
             #[test]
-            fn random_text_never_panics(toks in proptest::collection::vec(proptest::sample::select(TOKENS), 0..80),
+            fn random_text_never_panics(toks in proptest::collection::vec(proptest::sample::select(tokens()), 0..80),
                                         bytes in proptest::collection::vec(any::<u8>(), 0..40)) {
                 let mut s: String = toks.concat();
                 s.push_str(&String::from_utf8_lossy(&bytes));
