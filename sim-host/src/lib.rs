@@ -7,6 +7,7 @@
 //! - [`sensors`]: accelerometer, gyro, magnetometer and barometer synthesis from the model's
 //!   truth, with their error models, for the real-time loop.
 pub mod cli;
+pub mod gap;
 pub mod hil;
 pub mod model;
 pub mod sensors;

@@ -816,3 +816,102 @@ fn shown_preset_with_data_files_flies_like_the_preset() {
         "{err}"
     );
 }
+
+#[test]
+fn synth_writes_a_log_and_a_separate_truth_deterministically() {
+    let d = Tmp::new("synth");
+    let args = |out: &str, truth: &str| {
+        vec![
+            "synth".to_string(),
+            "--vehicle".into(),
+            "elektron-1-thesis".into(),
+            "--effect".into(),
+            "wind:north_mps=2".into(),
+            "--effect".into(),
+            "thrust_curve".into(),
+            "--seed".into(),
+            "7".into(),
+            "--accel-start-s".into(),
+            "1".into(),
+            "--duration-s".into(),
+            "3".into(),
+            "--physics-rate-hz".into(),
+            "2000".into(),
+            "--out".into(),
+            d.s(out),
+            "--truth".into(),
+            d.s(truth),
+            "--json".into(),
+        ]
+    };
+    let a: Vec<String> = args("a.csv", "a.json");
+    let v = json(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(v["effects"], serde_json::json!(["wind", "thrust_curve"]));
+    let b: Vec<String> = args("b.csv", "b.json");
+    ok(&b.iter().map(String::as_str).collect::<Vec<_>>());
+    let log = std::fs::read_to_string(d.path("a.csv")).unwrap();
+    assert_eq!(log, std::fs::read_to_string(d.path("b.csv")).unwrap());
+    assert!(log.starts_with("# lat_deg="));
+    assert!(log.contains(
+        "\nt_s,ax_mps2,ay_mps2,az_mps2,gx_radps,gy_radps,gz_radps,mx_ut,my_ut,mz_ut,p_pa\n"
+    ));
+    // The log never carries the truth; the truth has every parameter, given and drawn.
+    assert!(!log.contains("wind") && !log.contains("seed"));
+    let t: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path("a.json")).unwrap()).unwrap();
+    assert_eq!(t["seed"], 7);
+    assert_eq!(t["effects"][0]["name"], "wind");
+    assert_eq!(t["effects"][0]["params"]["north_mps"], 2.0);
+    assert!(t["effects"][0]["params"]["w20_mps"].as_f64().unwrap() > 0.0);
+    assert_eq!(t["accel_start_s"], 1.0);
+    assert!(t["time_offset_s"].as_f64().unwrap() > 2.0);
+}
+
+#[test]
+fn synth_errors_name_the_effect_and_the_key() {
+    let d = Tmp::new("synth-err");
+    let (out, truth) = (d.s("f.csv"), d.s("t.json"));
+    let base = [
+        "synth",
+        "--vehicle",
+        "elektron-1",
+        "--out",
+        &out,
+        "--truth",
+        &truth,
+    ];
+    let with = |e: &str| {
+        let mut a = base.to_vec();
+        a.extend(["--effect", e]);
+        fails(&a)
+    };
+    let (c, e) = with("gusts");
+    assert_eq!(c, 1);
+    assert!(
+        e.contains("unknown effect `gusts`") && e.contains("rail_friction"),
+        "{e}"
+    );
+    let (_, e) = with("drag:factor=2");
+    assert!(
+        e.contains("drag") && e.contains("`factor`") && e.contains("scale"),
+        "{e}"
+    );
+    let (_, e) = with("cg_offset:y_m=x");
+    assert!(
+        e.contains("cg_offset") && e.contains("y_m") && e.contains("not a number"),
+        "{e}"
+    );
+    let (_, e) = fails(&[
+        "synth",
+        "--vehicle",
+        "no-such.toml",
+        "--out",
+        &out,
+        "--truth",
+        &truth,
+    ]);
+    assert!(e.contains("no-such.toml"), "{e}");
+    let (c, _) = fails(&["synth", "--vehicle", "elektron-1", "--out", &out]);
+    assert_eq!(c, 2, "a missing --truth is a usage error");
+    assert!(!d.path("f.csv").exists());
+}

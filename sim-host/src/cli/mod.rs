@@ -7,6 +7,7 @@ pub mod flightlog;
 pub mod gravity;
 pub mod run;
 pub mod simulate;
+pub mod synth;
 pub mod vehicles;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +38,8 @@ pub enum Command {
     Run(run::Args),
     /// A loopback HIL flight with the board emulator over a pseudo-terminal (no hardware).
     Demo(demo::Args),
+    /// Write a synthetic recorded flight with chosen or drawn effects, and its truth.
+    Synth(synth::Args),
 }
 
 /// Run the CLI and map errors to exit codes.
@@ -49,6 +52,7 @@ pub fn main() -> ExitCode {
         Command::Vehicles(a) => vehicles::run(&a),
         Command::Run(a) => run::run(&a),
         Command::Demo(a) => demo::run(&a),
+        Command::Synth(a) => synth::run(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
