@@ -531,6 +531,11 @@ impl EffectName {
                 return Err(format!("{name}: key `{}`: must be finite, got {v}", p.key));
             }
         }
+        // The neutral values change nothing (the thesis' thrust switch aside).
+        if *self != EffectName::ThrustCurve && params.iter().zip(spec).all(|(v, p)| *v == p.neutral)
+        {
+            return Ok(());
+        }
         let bad = |key: &str, reason: String| format!("{name}: key `{key}`: {reason}");
         match self {
             EffectName::ThrustCurve => {
@@ -908,10 +913,6 @@ mod tests {
                 e.apply(&e.neutral(), &mut s).unwrap();
                 if e == EffectName::ThrustCurve && v == "elektron-1-thesis" {
                     assert_ne!(s, before);
-                } else if e == EffectName::SensorMisalignment {
-                    // An identity matrix replaces "no misalignment": the same readings.
-                    let m = s.sensors.accel.misalignment_matrix.unwrap();
-                    assert_eq!(m, [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
                 } else {
                     assert_eq!(s, before, "{e} on {v}");
                 }
@@ -923,8 +924,17 @@ mod tests {
     fn thrust_curve_switches_the_thesis_thrust_to_the_elektron_1_water_model() {
         let mut s = scenario("elektron-1-thesis");
         EffectName::ThrustCurve.apply(&[1.0, 1.0], &mut s).unwrap();
-        let nominal = scenario("elektron-1");
-        assert_eq!(s.vehicle.propulsion, nominal.vehicle.propulsion);
+        // The elektron-1 preset's water rocket, with the thesis' 2.7 kg of water (the
+        // preset's 2.7 l at 998 kg/m^3 is 2.6946 kg).
+        let PropulsionConfig::Water(mut w) = s.vehicle.propulsion.clone() else {
+            panic!()
+        };
+        assert!((w.water_volume_m3 * 998.0 - 2.7).abs() < 1e-12);
+        w.water_volume_m3 = 0.0027;
+        assert_eq!(
+            PropulsionConfig::Water(w),
+            scenario("elektron-1").vehicle.propulsion
+        );
         s.build_vehicle().unwrap();
         // On a thermodynamic vehicle: discharge coefficient and pressure scaled.
         let mut s = scenario("elektron-1");
@@ -980,11 +990,20 @@ mod tests {
             Some([10_000.0, 0.0, -20_000.0])
         );
         EffectName::SensorMisalignment
-            .apply(&[0.0, 0.0, 90.0], &mut s)
+            .apply(&[0.0, 0.0, 20.0], &mut s)
             .unwrap();
-        // A triad turned +90 deg about z: its x axis is the body's y.
+        // A triad turned +20 deg about z: C = R^T, its x axis leans toward the body's y.
         let m = s.sensors.gyro.misalignment_matrix.unwrap();
-        assert!((m[0][1] - 1.0).abs() < 1e-12 && (m[1][0] + 1.0).abs() < 1e-12);
+        let (sn, cs) = 20.0_f64.to_radians().sin_cos();
+        assert!((m[0][0] - cs).abs() < 1e-12 && (m[0][1] - sn).abs() < 1e-12);
+        assert!((m[1][0] + sn).abs() < 1e-12 && (m[2][2] - 1.0).abs() < 1e-12);
+        let e = EffectName::SensorMisalignment
+            .apply(&[0.0, 0.0, 90.0], &mut s)
+            .unwrap_err();
+        assert!(
+            e.contains("sensor_misalignment") && e.contains("28 deg"),
+            "{e}"
+        );
         EffectName::TimeOffset.apply(&[0.2, 5.0], &mut s).unwrap();
         assert_eq!((s.latency_s, s.time_offset_s), (0.2, 5.0));
         EffectName::RailFriction.apply(&[0.25], &mut s).unwrap();
