@@ -3,6 +3,7 @@
 //! `--out-dir DIR` a folder. Errors go to stderr with exit code 1 (2 for usage errors).
 pub mod atmosphere;
 pub mod demo;
+pub mod diagnose;
 pub mod flightlog;
 pub mod gravity;
 pub mod run;
@@ -40,6 +41,12 @@ pub enum Command {
     Demo(demo::Args),
     /// Write a synthetic recorded flight with chosen or drawn effects, and its truth.
     Synth(synth::Args),
+    /// Diagnose a recorded flight: where it departs from the model, which effect explains it.
+    Diagnose(diagnose::Args),
+    /// The diagnosis' blind benchmark on synthetic flights.
+    DiagnoseBench(diagnose::BenchArgs),
+    /// Fit named vehicle-file parameters to a recorded flight; write the calibrated file.
+    Calibrate(diagnose::CalibrateArgs),
 }
 
 /// Run the CLI and map errors to exit codes.
@@ -53,6 +60,9 @@ pub fn main() -> ExitCode {
         Command::Run(a) => run::run(&a),
         Command::Demo(a) => demo::run(&a),
         Command::Synth(a) => synth::run(&a),
+        Command::Diagnose(a) => diagnose::run(&a),
+        Command::DiagnoseBench(a) => diagnose::run_bench_cmd(&a),
+        Command::Calibrate(a) => diagnose::run_calibrate(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,6 +15,7 @@ use super::align::{align, AlignConfig, Alignment};
 use super::effects::{EffectName, Scenario};
 use super::fit::{fit, Param};
 use super::log::{Channel, FlightLog, Stream};
+use super::plots::ChannelSeries;
 use super::predict::{fly_truths, SuiteErrors, Truths};
 use super::residuals::{self, Phase, Phases};
 use crate::model::sim::SiteConfig;
@@ -26,7 +27,9 @@ use std::rc::Rc;
 /// Tuning of the diagnosis (documented defaults; `diagnose-bench` measured them).
 #[derive(Clone, Debug)]
 pub struct DiagnoseConfig {
-    /// RK4 rate of the fitted model (the generator of synthetic logs flies finer).
+    /// RK4 rate of the fitted model (the generator of synthetic logs flies finer). Under thrust
+    /// [`super::predict`] sub-steps 8 times finer: at 500 Hz throughout, the pitch-over after an
+    /// inclined rail is off enough to look like rail friction.
     pub fit_rate_hz: f64,
     /// Data after apogee + this are not fitted (the fall is dominated by what the model does
     /// not try to capture: tumbling, the ground).
@@ -41,12 +44,19 @@ pub struct DiagnoseConfig {
     pub indistinguishable_frac: f64,
     /// At most this many effects are added.
     pub max_effects: usize,
+    /// An effect must remove at least this fraction of the residual variance left above the
+    /// noise floor.
+    pub min_gain_frac: f64,
+    /// After the first round only this many of its best candidates are refitted.
+    pub shortlist: usize,
     /// Model-error floor added in quadrature to each stream's pad noise in the fit weights:
     /// the nominal model is not exact even without effects (integration, sub-models).
     pub floor_accel_mps2: f64,
     pub floor_gyro_radps: f64,
     pub floor_mag_ut: f64,
     pub floor_baro_pa: f64,
+    /// IMU samples this close to launch, water-out and the end of thrust are not fitted.
+    pub transient_s: f64,
     /// Flights per candidate fit at most.
     pub max_evals: usize,
     pub align: AlignConfig,
@@ -55,17 +65,20 @@ pub struct DiagnoseConfig {
 impl Default for DiagnoseConfig {
     fn default() -> Self {
         DiagnoseConfig {
-            fit_rate_hz: 500.0,
+            fit_rate_hz: 250.0,
             fit_after_apogee_s: 1.0,
             fit_before_launch_s: 1.0,
             bic_threshold: 20.0,
             indistinguishable_bic: 10.0,
             indistinguishable_frac: 0.1,
             max_effects: 3,
+            shortlist: 4,
+            min_gain_frac: 0.2,
             floor_accel_mps2: 0.05,
             floor_gyro_radps: 0.005,
             floor_mag_ut: 0.2,
             floor_baro_pa: 2.0,
+            transient_s: 0.03,
             max_evals: 120,
             align: AlignConfig::default(),
         }
@@ -122,8 +135,9 @@ impl Subset {
 }
 
 impl Engine<'_> {
-    fn scenario(&self, set: &[(EffectName, Vec<f64>)]) -> Result<Scenario, String> {
+    fn scenario(&self, set: &[(EffectName, Vec<f64>)], nuisance: &[f64]) -> Result<Scenario, String> {
         let mut sc = self.base.clone();
+        apply_nuisance(nuisance, &mut sc);
         for (e, p) in set {
             e.apply(&full_values(*e, p), &mut sc)?;
         }
@@ -156,8 +170,41 @@ impl Engine<'_> {
         Ok(t)
     }
 
+    /// Raw residuals (log minus model) of the samples in `subset` for a scenario, with the
+    /// log's launch at the alignment's + `tau_s`: (sample index, channel index, residual).
+    /// The magnetometer's and barometer's constant offsets are profiled out (their hard iron
+    /// and absolute accuracy are unknown and not effects; only their changes carry
+    /// information).
+    fn raw_residuals(&self, sc: &Scenario, tau_s: f64, subset: Subset) -> Option<Vec<(usize, usize, f64)>> {
+        let tr = self.truths(sc).ok()?;
+        let e = suite_errors(sc);
+        let mut out = Vec::with_capacity(self.samples.len() * 3);
+        // Weighted sums per (stream, channel) for the offsets.
+        let mut sum = [[0.0f64; 3]; 4];
+        let mut wsum = [[0.0f64; 3]; 4];
+        for (i, s) in self.samples.iter().enumerate().filter(|(_, s)| subset.has(s)) {
+            let p = tr.reading(s.stream, &e, s.t_s - tau_s - sc.time_offset_s);
+            for k in 0..s.stream.channels().len() {
+                if s.w[k] > 0.0 {
+                    let r = s.y[k] - p[k];
+                    out.push((i, k, r));
+                    let w2 = s.w[k] * s.w[k];
+                    sum[s.stream as usize][k] += w2 * r;
+                    wsum[s.stream as usize][k] += w2;
+                }
+            }
+        }
+        for (i, k, r) in out.iter_mut() {
+            let st = self.samples[*i].stream;
+            if matches!(st, Stream::Mag | Stream::Baro) && wsum[st as usize][*k] > 0.0 {
+                *r -= sum[st as usize][*k] / wsum[st as usize][*k];
+            }
+        }
+        Some(out)
+    }
+
     /// Residuals (fit-weighted, or noise-normalised) of the samples in `subset` for a
-    /// scenario, with the log's launch at the alignment's + `tau_s`.
+    /// scenario.
     pub(crate) fn residuals_of(
         &self,
         sc: &Scenario,
@@ -165,31 +212,29 @@ impl Engine<'_> {
         subset: Subset,
         noise_units: bool,
     ) -> Option<Vec<f64>> {
-        let tr = self.truths(sc).ok()?;
-        let e = suite_errors(sc);
-        let mut out = Vec::with_capacity(self.samples.len() * 3);
-        for s in self.samples.iter().filter(|s| subset.has(s)) {
-            let p = tr.reading(s.stream, &e, s.t_s - tau_s - sc.time_offset_s);
-            for k in 0..s.stream.channels().len() {
-                let w = if noise_units { s.inv_noise[k] } else { s.w[k] };
-                if s.w[k] > 0.0 {
-                    out.push((s.y[k] - p[k]) * w);
-                }
-            }
-        }
-        Some(out)
+        let raw = self.raw_residuals(sc, tau_s, subset)?;
+        Some(
+            raw.into_iter()
+                .map(|(i, k, r)| {
+                    let s = &self.samples[i];
+                    r * if noise_units { s.inv_noise[k] } else { s.w[k] }
+                })
+                .collect(),
+        )
     }
 
-    /// The same for a set of effects on the nominal.
-    fn residuals(
-        &self,
-        set: &[(EffectName, Vec<f64>)],
-        tau_s: f64,
-        subset: Subset,
-        noise_units: bool,
-    ) -> Option<Vec<f64>> {
-        let sc = self.scenario(set).ok()?;
-        self.residuals_of(&sc, tau_s, subset, noise_units)
+    /// The same for a fitted set.
+    fn residuals(&self, fs: &FittedSet, subset: Subset, noise_units: bool) -> Option<Vec<f64>> {
+        let sc = self.scenario(&fs.effects, &fs.nuisance).ok()?;
+        self.residuals_of(&sc, fs.tau_s, subset, noise_units)
+    }
+
+    /// Raw residuals of a fitted set over all samples.
+    fn raw_of(&self, set: &FittedSet) -> Vec<(usize, usize, f64)> {
+        self.scenario(&set.effects, &set.nuisance)
+            .ok()
+            .and_then(|sc| self.raw_residuals(&sc, set.tau_s, Subset::All))
+            .unwrap_or_default()
     }
 
     /// Fit `params` (turned into a scenario by `make`) and the launch refinement on
@@ -212,9 +257,11 @@ impl Engine<'_> {
     fn fit_set(
         &self,
         effects: &[EffectName],
-        start: Option<&EffectSet>,
+        start: Option<&FittedSet>,
         subset: Subset,
     ) -> Option<FittedSet> {
+        let start_nuisance = start.map(|s| s.nuisance.as_slice());
+        let start = start.map(|s| &s.effects);
         let mut params: Vec<Param> = Vec::new();
         let mut sizes = Vec::new();
         for e in effects {
@@ -229,6 +276,12 @@ impl Engine<'_> {
             sizes.push(ps.len());
             params.extend(ps);
         }
+        let k: usize = sizes.iter().sum();
+        let start_nuisance = start_nuisance.unwrap_or(&[0.0; NUISANCE]);
+        for (p, v) in nuisance_params().iter_mut().zip(start_nuisance) {
+            p.prior_mean = *v;
+            params.push(p.clone());
+        }
         let split = |p: &[f64]| -> EffectSet {
             let mut set = Vec::new();
             let mut i = 0;
@@ -238,20 +291,36 @@ impl Engine<'_> {
             }
             set
         };
-        let make = |p: &[f64]| self.scenario(&split(p)).ok();
+        let make = |p: &[f64]| self.scenario(&split(p), &p[k..k + NUISANCE]).ok();
         let r = self.fit_scenario(params, &make, subset, 1.0)?;
-        let k: usize = sizes.iter().sum();
         let set = split(&r.params[..k]);
-        let tau = r.params[k];
-        let sigma: Vec<Vec<f64>> = split(&r.sigma[..k]).into_iter().map(|(_, s)| s).collect();
+        let nuisance = r.params[k..k + NUISANCE].to_vec();
+        let tau = r.params[k + NUISANCE];
+        // Honest uncertainties: inflated by the misfit per sample and by the residuals'
+        // correlation (n / n_eff).
+        let r_fit = self
+            .residuals_of(&make(&r.params[..k + NUISANCE])?, r.params[k + NUISANCE], subset, false)?;
+        let misfit = (r.chi2_data / r_fit.len().max(1) as f64).max(1.0);
+        let infl = (misfit / effective_fraction(&r_fit)).sqrt();
+        let sigma: Vec<Vec<f64>> = split(&r.sigma[..k])
+            .into_iter()
+            .map(|(_, s)| s.into_iter().map(|x| x * infl).collect())
+            .collect();
         // Judge the priors at their true centres (the search may have moved them).
         let chi2_prior: f64 = set
             .iter()
             .flat_map(|(e, v)| fit_params(*e).into_iter().zip(v.clone()))
             .map(|(p, v)| ((v - p.prior_mean) / p.prior_sigma).powi(2))
-            .sum();
-        let n = self.residuals(&set, tau, subset, false)?.len();
+            .sum::<f64>()
+            + nuisance_params()
+                .iter()
+                .zip(&nuisance)
+                .map(|(p, v)| ((v - p.prior_mean) / p.prior_sigma).powi(2))
+                .sum::<f64>();
+        let sc = self.scenario(&set, &nuisance).ok()?;
+        let n = self.residuals_of(&sc, tau, subset, false)?.len();
         Some(FittedSet {
+            nuisance,
             effects: set,
             sigma,
             tau_s: tau,
@@ -271,10 +340,66 @@ fn suite_errors(sc: &Scenario) -> SuiteErrors {
     e
 }
 
+/// Number of nuisance parameters every model carries.
+const NUISANCE: usize = 15;
+
+/// The IMU's calibration residuals every model carries as nuisance parameters with the
+/// calibrated tolerances as priors (accelerometer bias 0.02 m/s^2, scale 0.2 %, misalignment
+/// 0.1 deg per axis; gyro bias 0.1 deg/s, scale 0.5 %), bounded at three sigmas: an effect is
+/// only found where the data need more than the calibration leaves.
+fn nuisance_params() -> Vec<Param> {
+    let mut v = Vec::new();
+    for a in ["x", "y", "z"] {
+        v.push(Param::new(&format!("cal_bias_{a}_mps2"), 0.0, 0.02, -0.06, 0.06));
+    }
+    for a in ["x", "y", "z"] {
+        v.push(Param::new(&format!("cal_scale_{a}"), 0.0, 0.002, -0.006, 0.006));
+    }
+    for a in ["x", "y", "z"] {
+        let m = 0.1f64.to_radians();
+        v.push(Param::new(&format!("cal_misalignment_{a}_rad"), 0.0, m, -3.0 * m, 3.0 * m));
+    }
+    let gb = 0.1f64.to_radians();
+    for a in ["x", "y", "z"] {
+        v.push(Param::new(&format!("cal_gyro_bias_{a}_radps"), 0.0, gb, -3.0 * gb, 3.0 * gb));
+    }
+    for a in ["x", "y", "z"] {
+        v.push(Param::new(&format!("cal_gyro_scale_{a}"), 0.0, 0.005, -0.015, 0.015));
+    }
+    v
+}
+
+fn apply_nuisance(n: &[f64], sc: &mut Scenario) {
+    if n.len() < NUISANCE || n.iter().all(|x| *x == 0.0) {
+        return;
+    }
+    let a = &mut sc.sensors.accel;
+    for k in 0..3 {
+        a.bias[k] += n[k];
+    }
+    let g = a.scale();
+    a.scale_factor_ppm = None;
+    a.scale_factor = Some([g.x * (1.0 + n[3]), g.y * (1.0 + n[4]), g.z * (1.0 + n[5])]);
+    let c = a.misalignment();
+    let r = nalgebra::Rotation3::new(nalgebra::Vector3::new(n[6], n[7], n[8]));
+    let m = r.matrix().transpose() * c;
+    a.misalignment_rad = None;
+    a.misalignment_matrix = Some(std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])));
+    let g = &mut sc.sensors.gyro;
+    for k in 0..3 {
+        g.bias[k] += n[9 + k];
+    }
+    let s = g.scale();
+    g.scale_factor_ppm = None;
+    g.scale_factor = Some([s.x * (1.0 + n[12]), s.y * (1.0 + n[13]), s.z * (1.0 + n[14])]);
+}
+
 /// A fitted set of effects.
 #[derive(Clone, Debug)]
 struct FittedSet {
     effects: EffectSet,
+    /// The calibration-tolerance nuisance parameters ([`nuisance_params`]).
+    nuisance: Vec<f64>,
     sigma: Vec<Vec<f64>>,
     tau_s: f64,
     chi2: f64,
@@ -363,6 +488,9 @@ pub struct EffectOut {
 #[derive(Clone, Debug, Serialize)]
 pub struct StepOut {
     pub added: String,
+    /// Noise-normalised residual RMS over all fitted samples after this step (1 = at the
+    /// noise floor).
+    pub rms_noise: f64,
     pub delta_bic: f64,
     pub shrinkage_pct: Option<f64>,
     pub params: Vec<ParamOut>,
@@ -405,6 +533,8 @@ pub struct Diagnosis {
     pub channels: Vec<ChannelPhaseOut>,
     pub held_out: Vec<HeldOutOut>,
     pub indistinguishable: Vec<Vec<String>>,
+    /// Noise-normalised residual RMS of the nominal model.
+    pub rms_noise_nominal: f64,
     /// Model flights the diagnosis flew.
     pub flights: usize,
 }
@@ -464,6 +594,45 @@ pub fn full_values(e: EffectName, v: &[f64]) -> Vec<f64> {
     all
 }
 
+/// The smallest magnitude of each effect the diagnosis reports (docs/gap-diagnosis.md): below
+/// it an effect is within what calibrated sensors and the model's own fidelity leave
+/// (accelerometer bias 0.02 m/s^2, scale 0.2 %, misalignment 0.1 deg per axis), and it is not
+/// worth acting on. About half the bottom of each synthetic range (docs/gap-effects.md).
+pub fn materiality(e: EffectName) -> f64 {
+    match e {
+        EffectName::ThrustCurve => 0.015,
+        EffectName::Wind => 0.7,
+        EffectName::CgOffset => 0.001,
+        EffectName::ThrustMisalignment => 0.3,
+        EffectName::FinMisalignment => 0.3,
+        EffectName::Drag => 0.05,
+        EffectName::AccelBias => 0.05,
+        EffectName::AccelScale => 0.006,
+        EffectName::SensorMisalignment => 0.4,
+        EffectName::TimeOffset => 0.025,
+        EffectName::RailFriction => 0.05,
+    }
+}
+
+/// An effect's magnitude in the units of [`materiality`]: the largest departure of a scale
+/// from 1, or the norm of a vector's departure from neutral, counting only the parameters
+/// the data determine (departures of more than two of their sigmas).
+pub fn magnitude(e: EffectName, v: &[f64], sigma: &[f64]) -> f64 {
+    let neutral: Vec<f64> = fitted(e).iter().map(|i| e.neutral()[*i]).collect();
+    let d: Vec<f64> = v
+        .iter()
+        .zip(&neutral)
+        .zip(sigma)
+        .map(|((x, n), s)| if (x - n).abs() > 2.0 * s { x - n } else { 0.0 })
+        .collect();
+    match e {
+        EffectName::ThrustCurve | EffectName::AccelScale => {
+            d.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+        }
+        _ => d.iter().map(|x| x * x).sum::<f64>().sqrt(),
+    }
+}
+
 /// Whether an effect can show in this log of this scenario at all.
 fn applicable(e: EffectName, sc: &Scenario, log: &FlightLog) -> bool {
     match e {
@@ -494,6 +663,16 @@ pub fn diagnose(
     nominal: &Scenario,
     cfg: &DiagnoseConfig,
 ) -> Result<Diagnosis, String> {
+    diagnose_with_series(log, nominal, cfg).map(|d| d.0)
+}
+
+/// [`diagnose`], plus each channel's residuals before and after (for the plots) and the
+/// nominal phases.
+pub fn diagnose_with_series(
+    log: &FlightLog,
+    nominal: &Scenario,
+    cfg: &DiagnoseConfig,
+) -> Result<(Diagnosis, Vec<ChannelSeries>, Phases), String> {
     let (al, phases, apogee_s, eng) = prepare(log, nominal, cfg)?;
 
     // Nominal, with only the launch refinement.
@@ -501,11 +680,11 @@ pub fn diagnose(
         .fit_set(&[], None, Subset::All)
         .ok_or("the nominal model cannot be flown")?;
     let r_nom = eng
-        .residuals(&[], nom.tau_s, Subset::All, false)
+        .residuals(&nom, Subset::All, false)
         .unwrap_or_default();
     let f_eff = effective_fraction(&r_nom);
     let noise_nom = eng
-        .residuals(&[], nom.tau_s, Subset::All, true)
+        .residuals(&nom, Subset::All, true)
         .unwrap_or_default();
     let rms_nom = rms(&noise_nom);
 
@@ -515,14 +694,14 @@ pub fn diagnose(
         if !applicable(e, nominal, log) {
             continue;
         }
-        if let Some(fs) = eng.fit_set(&[e], None, Subset::All) {
+        if let Some(fs) = eng.fit_set(&[e], Some(&nom), Subset::All) {
             let d = nom.bic(f_eff) - fs.bic(f_eff);
             singles.push((fs, d));
         }
     }
     singles.sort_by(|a, b| b.1.total_cmp(&a.1));
     let star_of = |fs: &FittedSet| -> Option<f64> {
-        let r = eng.residuals(&fs.effects, fs.tau_s, Subset::All, true)?;
+        let r = eng.residuals(fs, Subset::All, true)?;
         shrinkage_star_pct(rms_nom, rms(&r), 1.0)
     };
     let effects_out: Vec<EffectOut> = singles
@@ -543,10 +722,27 @@ pub fn diagnose(
     let mut selected: Vec<EffectName> = Vec::new();
     let mut steps = Vec::new();
     let mut groups: Vec<Vec<String>> = Vec::new();
+    // Later rounds refit only the strongest candidates of the first.
+    let shortlist: Vec<EffectName> = singles
+        .iter()
+        .filter(|(_, d)| *d > cfg.bic_threshold)
+        .take(cfg.shortlist)
+        .map(|(fs, _)| fs.effects[0].0)
+        .collect();
     while selected.len() < cfg.max_effects {
+        // The residuals' correlation after the effects so far (gusts leave long correlated
+        // runs that must not count as independent evidence).
+        let f_eff = if selected.is_empty() {
+            f_eff
+        } else {
+            effective_fraction(&eng.residuals(&current, Subset::All, false).unwrap_or_default())
+        };
         let mut cands: Vec<(FittedSet, f64)> = Vec::new();
         for e in EffectName::ALL {
             if selected.contains(&e) || !applicable(e, nominal, log) {
+                continue;
+            }
+            if !selected.is_empty() && !shortlist.contains(&e) {
                 continue;
             }
             let fs = if selected.is_empty() {
@@ -557,13 +753,29 @@ pub fn diagnose(
             } else {
                 let mut set = selected.clone();
                 set.push(e);
-                eng.fit_set(&set, Some(&current.effects), Subset::All)
+                eng.fit_set(&set, Some(&current), Subset::All)
             };
             if let Some(fs) = fs {
                 let d = current.bic(f_eff) - fs.bic(f_eff);
                 cands.push((fs, d));
             }
         }
+        // Only effects of a material size compete.
+        cands.retain(|(fs, _)| match (fs.effects.last(), fs.sigma.last()) {
+            (Some((e, v)), Some(s)) => magnitude(*e, v, s) >= materiality(*e),
+            _ => false,
+        });
+        // ...and only effects that close a real part of what is left above the noise.
+        let rms_cur = eng
+            .residuals(&current, Subset::All, true)
+            .map_or(f64::NAN, |r| rms(&r));
+        let excess = rms_cur * rms_cur - 1.0;
+        cands.retain(|(fs, _)| {
+            let r = eng
+                .residuals(fs, Subset::All, true)
+                .map_or(f64::NAN, |r| rms(&r));
+            excess > 0.0 && (rms_cur * rms_cur - r * r) >= cfg.min_gain_frac * excess
+        });
         cands.sort_by(|a, b| b.1.total_cmp(&a.1));
         let Some((best, d_best)) = cands.first().cloned() else {
             break;
@@ -585,7 +797,11 @@ pub fn diagnose(
         }
         let added = name_of(&best).expect("a candidate set has an effect");
         let (_, v) = best.effects.last().expect("non-empty");
+        let rms_noise = eng
+            .residuals(&best, Subset::All, true)
+            .map_or(f64::NAN, |r| rms(&r));
         steps.push(StepOut {
+            rms_noise,
             added: added.as_str().to_string(),
             delta_bic: d_best,
             shrinkage_pct: star_of(&best),
@@ -598,12 +814,29 @@ pub fn diagnose(
     // Before and after, per channel and phase.
     let channels = channel_table(&eng, &nom, &current, &al);
     let r_after = eng
-        .residuals(&current.effects, current.tau_s, Subset::All, true)
+        .residuals(&current, Subset::All, true)
         .unwrap_or_default();
     let held_out = held_out(&eng, &selected, &current, &phases, apogee_s);
     let where_ = where_table(log, &al, &phases, &eng, &nom);
+    let series = {
+        let (b, a) = (eng.raw_of(&nom), eng.raw_of(&current));
+        let mut out: Vec<ChannelSeries> = Vec::new();
+        for ((i, k, rb), (_, _, ra)) in b.iter().zip(&a) {
+            let smp = &eng.samples[*i];
+            let ch = channel_of(smp.stream, *k);
+            let row = (smp.t_s, smp.phase.name(), *rb, *ra);
+            match out.iter_mut().find(|c| c.channel == ch) {
+                Some(c) => c.rows.push(row),
+                None => out.push(ChannelSeries {
+                    channel: ch,
+                    rows: vec![row],
+                }),
+            }
+        }
+        out
+    };
     let flights = *eng.flights.borrow();
-    Ok(Diagnosis {
+    let d = Diagnosis {
         launch_time_s: al.launch_time_s + nom.tau_s,
         gaps: al
             .gaps
@@ -626,8 +859,10 @@ pub fn diagnose(
         channels,
         held_out,
         indistinguishable: groups,
+        rms_noise_nominal: rms_nom,
         flights,
-    })
+    };
+    Ok((d, series, phases))
 }
 
 /// Align a log and set up the fitting engine: (alignment, nominal phases, nominal apogee time,
@@ -707,9 +942,15 @@ fn collect_samples(
                 inv_noise: [0.0; 3],
                 phase: phases.phase(t),
             };
+            // The IMU's steps at launch and at the end of the water and of the air are not
+            // fitted: their shape is the logger's anti-alias filter's, not the flight's.
+            let transient = matches!(s.stream, Stream::Accel | Stream::Gyro)
+                && [0.0, phases.water_out_s, phases.air_pulse_end_s]
+                    .iter()
+                    .any(|e| (t - e).abs() < cfg.transient_s);
             for (k, _) in chans.iter().enumerate() {
                 smp.y[k] = s.values[k][i];
-                if !s.clipped[k][i] && s.values[k][i].is_finite() {
+                if !transient && !s.clipped[k][i] && s.values[k][i].is_finite() {
                     smp.w[k] = 1.0 / (noise[k] * noise[k] + floor * floor).sqrt();
                     smp.inv_noise[k] = 1.0 / noise[k];
                 }
@@ -727,23 +968,13 @@ fn channel_table(
     al: &Alignment,
 ) -> Vec<ChannelPhaseOut> {
     let raw = |set: &FittedSet| -> Vec<(Channel, Phase, f64)> {
-        let Ok(sc) = eng.scenario(&set.effects) else {
-            return Vec::new();
-        };
-        let Ok(tr) = eng.truths(&sc) else {
-            return Vec::new();
-        };
-        let e = suite_errors(&sc);
-        let mut v = Vec::new();
-        for s in &eng.samples {
-            let p = tr.reading(s.stream, &e, s.t_s - set.tau_s - sc.time_offset_s);
-            for k in 0..s.stream.channels().len() {
-                if s.w[k] > 0.0 {
-                    v.push((channel_of(s.stream, k), s.phase, s.y[k] - p[k]));
-                }
-            }
-        }
-        v
+        eng.raw_of(set)
+            .into_iter()
+            .map(|(i, k, r)| {
+                let s = &eng.samples[i];
+                (channel_of(s.stream, k), s.phase, r)
+            })
+            .collect()
     };
     let (b, a) = (raw(nom), raw(after));
     let mut keys: Vec<(Channel, Phase)> = b.iter().map(|(c, p, _)| (*c, *p)).collect();
@@ -794,12 +1025,12 @@ fn held_out(
         }
         let (Some(nom), Some(fs)) = (
             eng.fit_set(&[], None, fit_on),
-            eng.fit_set(selected, Some(&current.effects), fit_on),
+            eng.fit_set(selected, Some(current), fit_on),
         ) else {
             return;
         };
-        let rb = eng.residuals(&[], nom.tau_s, eval_on, true);
-        let ra = eng.residuals(&fs.effects, fs.tau_s, eval_on, true);
+        let rb = eng.residuals(&nom, eval_on, true);
+        let ra = eng.residuals(&fs, eval_on, true);
         if let (Some(rb), Some(ra)) = (rb, ra) {
             out.push(HeldOutOut {
                 fit_on: a.to_string(),
@@ -830,7 +1061,7 @@ fn where_table(
     eng: &Engine,
     nom: &FittedSet,
 ) -> Vec<WhereOut> {
-    let Ok(sc) = eng.scenario(&nom.effects) else {
+    let Ok(sc) = eng.scenario(&nom.effects, &nom.nuisance) else {
         return Vec::new();
     };
     let Ok(tr) = eng.truths(&sc) else {
@@ -877,5 +1108,62 @@ mod tests {
             .collect();
         let f = effective_fraction(&v);
         assert!((f - 0.1 / 1.9).abs() < 0.01, "{f}");
+    }
+}
+
+#[cfg(test)]
+mod probe {
+    use super::*;
+    use crate::gap::effects::EffectSpec;
+    use crate::gap::synth::{synth, SynthSpec};
+
+    fn run(effects: &[&str], seed: u64) {
+        let mut sc = Scenario::load("elektron-1", None, None).unwrap();
+        if std::env::var("TILT").is_ok() {
+            sc.site.rail_elevation_deg = 85.0;
+        }
+        let mut spec = SynthSpec::new(sc.clone(), "elektron-1", "default", seed);
+        spec.effects = effects.iter().map(|e| EffectSpec::parse(e).unwrap()).collect();
+        spec.sensor_errors = std::env::var("NOERR").is_err();
+        let t0 = std::time::Instant::now();
+        let s = synth(&spec).unwrap();
+        let t1 = t0.elapsed();
+        let log = FlightLog::parse(&s.csv(), "synth.csv").unwrap();
+        let t0 = std::time::Instant::now();
+        let tr = fly_truths(sc.build_vehicle().unwrap(), &sc.site, &sc.sensors, 250.0, 7.0).unwrap();
+        eprintln!(" one fit flight: {:?} ({} steps)", t0.elapsed(), tr.imu.len());
+        let t0 = std::time::Instant::now();
+        let mut cfg = DiagnoseConfig::default();
+        if let Some(r) = std::env::var("RATE").ok().and_then(|s| s.parse().ok()) {
+            cfg.fit_rate_hz = r;
+        }
+        let d = diagnose(&log, &sc, &cfg).unwrap();
+        eprintln!(
+            "{effects:?}: synth {t1:?}, diagnose {:?}, flights {}\n truth {:?}",
+            t0.elapsed(),
+            d.flights,
+            s.truth.effects
+        );
+        eprintln!(" sensor errors {:?}", s.truth.sensor_errors);
+        eprintln!(" nominal rms {:.4}", d.rms_noise_nominal);
+        eprintln!(" selected {:?} groups {:?} S* {:?} held {:?}", d.selected, d.indistinguishable, d.shrinkage_pct, d.held_out.iter().map(|h| h.shrinkage_pct).collect::<Vec<_>>());
+        for st in &d.steps {
+            eprintln!("  step {} rms {:.4} dBIC {:.1} {:?}", st.added, st.rms_noise, st.delta_bic, st.params.iter().map(|p| (p.name.clone(), p.value, p.sigma)).collect::<Vec<_>>());
+        }
+        for c in d.channels.iter().filter(|_| std::env::var("CH").is_ok()) {
+            eprintln!("   {:8} {:9} n {:5} noise {:?} before {:.4} after {:.4} S* {:?}", c.channel, c.phase, c.n, c.noise_rms.map(|x| (x * 1e4).round() / 1e4), c.rms_before, c.rms_after, c.shrinkage_star_pct.map(|x| x.round()));
+        }
+        for e in &d.effects {
+            eprintln!("   {:22} dBIC {:10.1} S* {:?} {:?}", e.name, e.delta_bic, e.shrinkage_pct.map(|x| x.round()), e.params.iter().map(|p| (p.name.clone(), p.value, p.sigma)).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    #[ignore]
+    fn probe_diagnosis() {
+        let which = std::env::var("PROBE").unwrap_or_else(|_| "drag".into());
+        let effects: Vec<&str> = which.split('+').filter(|s| !s.is_empty() && *s != "none").collect();
+        let seed: u64 = std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+        run(&effects, seed);
     }
 }

@@ -175,9 +175,14 @@ pub fn fit(
     let mut sigma = vec![f64::INFINITY; k];
     let mut correlation = vec![0.0; k * k];
     if let Some(j) = problem.jacobian() {
-        if let Some(cov) = (j.transpose() * &j).try_inverse() {
+        // A parameter clamped at a bound has a zero column; a tiny ridge keeps the others'
+        // covariance defined (the clamped one's variance is then huge, its sigma capped at
+        // its prior's below).
+        let jtj = j.transpose() * &j + DMatrix::identity(k, k) * 1e-12;
+        if let Some(cov) = jtj.try_inverse() {
             for a in 0..k {
-                sigma[a] = (cov[(a, a)] * inflation).sqrt() * params[a].prior_sigma;
+                sigma[a] = ((cov[(a, a)] * inflation).sqrt() * params[a].prior_sigma)
+                    .min(params[a].prior_sigma * inflation.sqrt().max(1.0));
                 for b in 0..k {
                     correlation[a * k + b] = cov[(a, b)] / (cov[(a, a)] * cov[(b, b)]).sqrt();
                 }

@@ -3,6 +3,7 @@
 //! synthetic flights that carry them, the fit that finds them, and how far the gap shrinks
 //! once they are added.
 pub mod align;
+pub mod bench;
 pub mod calibrate;
 pub mod diagnose;
 pub mod effects;

@@ -123,6 +123,9 @@ impl SuiteErrors {
     }
 }
 
+/// RK4 sub-steps per fitting step on the rail and under thrust.
+const POWERED_SUBSTEPS: usize = 8;
+
 /// Fly `vehicle` from `site` with the fins neutral, RK4 at `rate_hz`, for `t_end_s` seconds
 /// since launch or to impact, and keep the IMU truth of every step.
 pub fn fly_truths(
@@ -159,7 +162,20 @@ pub fn fly_truths(
     let cmd = Commands::default();
     let mut n = 0usize;
     while imu.len() < n_max && !flight.finished() {
-        flight.step_rk4(h_s, &cmd);
+        // Under thrust (and on the rail), finer sub-steps: the water and air phases are
+        // violent, and on an inclined rail the speed they leave sets the whole pitch-over.
+        let powered = flight.mode == crate::model::dynamics::Mode::Rail
+            || matches!(
+                flight.loads.phase,
+                Some(crate::model::propulsion::Phase::WaterPhase | crate::model::propulsion::Phase::AirPulse)
+            );
+        if powered {
+            for _ in 0..POWERED_SUBSTEPS {
+                flight.step_rk4(h_s / POWERED_SUBSTEPS as f64, &cmd);
+            }
+        } else {
+            flight.step_rk4(h_s, &cmd);
+        }
         n += 1;
         flight.t_s = n as f64 * h_s;
         if !flight.x.0.iter().all(|v| v.is_finite()) {
