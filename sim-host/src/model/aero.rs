@@ -354,11 +354,36 @@ impl Aero {
         cg_from_nose_m: f64,
         power_on: bool,
     ) -> AeroOutput {
+        self.evaluate_with::<true>(
+            v_air_b_mps,
+            omega_air_b_radps,
+            density_kgpm3,
+            speed_of_sound_mps,
+            cg_from_nose_m,
+            power_on,
+        )
+    }
+
+    /// [`Self::evaluate`]; with `ANGLES = false` the output's `alpha_rad` and `beta_rad` are
+    /// left at 0 (the forces and moments are the same, bit for bit).
+    #[inline(always)]
+    pub fn evaluate_with<const ANGLES: bool>(
+        &self,
+        v_air_b_mps: &Vector3<f64>,
+        omega_air_b_radps: &Vector3<f64>,
+        density_kgpm3: f64,
+        speed_of_sound_mps: f64,
+        cg_from_nose_m: f64,
+        power_on: bool,
+    ) -> AeroOutput {
         let (u, v, w) = (v_air_b_mps.x, v_air_b_mps.y, v_air_b_mps.z);
         let airspeed = v_air_b_mps.norm();
         // eq. 3.48-3.49
-        let alpha = w.atan2(u);
-        let beta = v.atan2(u);
+        let (alpha, beta) = if ANGLES {
+            (w.atan2(u), v.atan2(u))
+        } else {
+            (0.0, 0.0)
+        };
         let mach = airspeed / speed_of_sound_mps;
         // eq. 3.55-3.57: q = 1/2 rho v_air^2
         let qbar = 0.5 * density_kgpm3 * airspeed * airspeed;
@@ -387,7 +412,12 @@ impl Aero {
                 ca_alpha,
                 ca_beta,
             } => {
-                let (a_axis, b_axis) = (w.atan2(u.abs()).abs(), v.atan2(u.abs()).abs());
+                // Nose first, these are |alpha| and |beta| (atan2(., |u|) = atan2(., u)).
+                let (a_axis, b_axis) = if ANGLES && u.is_sign_positive() {
+                    (alpha.abs(), beta.abs())
+                } else {
+                    (w.atan2(u.abs()).abs(), v.atan2(u.abs()).abs())
+                };
                 f.x -= (ca0 + ca_alpha * a_axis + ca_beta * b_axis) * qs * (u / airspeed);
             }
             Drag::MachTable {

@@ -183,6 +183,27 @@ impl Model {
     /// Time derivative of the state (eq. 3.23, 3.24, 3.30, 3.13) and the loads found.
     #[inline]
     pub fn derivative(&self, t_s: f64, x: &State, mode: Mode, u: &Inputs) -> (State, Loads) {
+        self.derivative_with::<true>(t_s, x, mode, u)
+    }
+
+    /// The same time derivative as [`Self::derivative`], bit for bit, without the loads that
+    /// only describe the flight (latitude, longitude, alpha, beta: four `atan2`); for the
+    /// inner stages of an integrator step, whose loads nobody reads.
+    #[inline]
+    pub fn stage_derivative(&self, t_s: f64, x: &State, mode: Mode, u: &Inputs) -> State {
+        self.derivative_with::<false>(t_s, x, mode, u).0
+    }
+
+    /// [`Self::derivative`]; with `ANGLES = false` the loads' `lat_rad`, `lon_rad`,
+    /// `alpha_rad` and `beta_rad` are left at 0 (nothing else depends on them).
+    #[inline(always)]
+    fn derivative_with<const ANGLES: bool>(
+        &self,
+        t_s: f64,
+        x: &State,
+        mode: Mode,
+        u: &Inputs,
+    ) -> (State, Loads) {
         let veh = &self.vehicle;
         let v_eci = x.v_eci_mps();
         let r_eci = x.r_eci_m();
@@ -196,8 +217,9 @@ impl Model {
         let c_eci_to_b = c_b_to_eci.transpose();
         let omega_e = self.planet.omega_vec();
         let r_ecf = c_eci_to_ecf * r_eci;
-        let geo = self.planet.ecf_to_geodetic(&r_ecf);
-        let c_ecf_to_ned = frames::dcm_ecf_to_ned(geo.lat_rad, geo.lon_rad);
+        let (geo, trig) = self.planet.ecf_to_geodetic_trig(&r_ecf, ANGLES);
+        let c_ecf_to_ned =
+            frames::dcm_ecf_to_ned_trig(trig.sin_lat, trig.cos_lat, trig.sin_lon, trig.cos_lon);
 
         // Atmosphere at the geometric altitude; the air turns with the Earth and blows with
         // the wind, so v_air = v - omega_E x r - wind (eq. 3.50 extended).
@@ -206,8 +228,8 @@ impl Model {
         let v_rel_eci = v_eci - omega_e.cross(&r_eci);
         let v_ned = c_ecf_to_ned * (c_eci_to_ecf * v_rel_eci);
         let v_air_ned = v_ned - self.wind.ned_mps(geo.alt_m);
-        let c_ecf_to_b = c_eci_to_b * c_eci_to_ecf.transpose();
-        let v_air_b = c_ecf_to_b * (c_ecf_to_ned.transpose() * v_air_ned);
+        let v_air_b =
+            c_eci_to_b * (c_eci_to_ecf.transpose() * (c_ecf_to_ned.transpose() * v_air_ned));
         let omega_air_b = omega_b - c_eci_to_b * omega_e;
 
         // Propulsion and mass properties.
@@ -234,7 +256,7 @@ impl Model {
 
         // Aerodynamics (eq. 3.48-3.68) and fins (3.4.3).
         let power_on = pout.thrust_n > 0.0;
-        let aero = veh.aero.evaluate(
+        let aero = veh.aero.evaluate_with::<ANGLES>(
             &v_air_b,
             &omega_air_b,
             atm.density_kgpm3,
@@ -261,8 +283,8 @@ impl Model {
         let m_b = aero.moment_b_nm + m_thr + fin.moment_b_nm;
         // eq. 3.30 with the inertia tensor's rate: J w_dot = M - w x (J w) - J_dot w
         let j = mp.inertia_kgm2;
-        let j_inv = j.try_inverse().unwrap_or_else(Matrix3::zeros);
-        let mut omega_dot = j_inv * (m_b - omega_b.cross(&(j * omega_b)) - j_dot * omega_b);
+        let mut omega_dot =
+            solve_inertia(&j, &(m_b - omega_b.cross(&(j * omega_b)) - j_dot * omega_b));
 
         let mut rail_accel = 0.0;
         let mut rail_s = 0.0;
@@ -354,9 +376,39 @@ impl Model {
         (State(d), loads)
     }
 
+    /// Distance travelled along the rail by a state at time t (as [`Loads::rail_s_m`]).
+    #[inline]
+    pub fn rail_s_m(&self, t_s: f64, x: &State) -> f64 {
+        let r_ecf = dcm_eci_to_ecf(self.planet.omega_radps * t_s) * x.r_eci_m();
+        self.rail.dir_ecf.dot(&(r_ecf - self.rail.r0_ecf_m))
+    }
+
     /// Geodetic position of a state at time t.
     pub fn geodetic(&self, t_s: f64, x: &State) -> Geodetic {
         let r_ecf = dcm_eci_to_ecf(self.planet.omega_radps * t_s) * x.r_eci_m();
         self.planet.ecf_to_geodetic(&r_ecf)
+    }
+}
+
+/// J^-1 b for the inertia tensor J (eq. 3.30 solved for omega_dot): three divisions when J
+/// is diagonal (the principal axes are the body axes, as in every preset), else the general
+/// inverse; 0 when J is singular.
+#[inline]
+fn solve_inertia(j: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let off_diagonal_zero = j[(0, 1)] == 0.0
+        && j[(0, 2)] == 0.0
+        && j[(1, 0)] == 0.0
+        && j[(1, 2)] == 0.0
+        && j[(2, 0)] == 0.0
+        && j[(2, 1)] == 0.0;
+    if off_diagonal_zero {
+        let d = j.diagonal();
+        if d.x != 0.0 && d.y != 0.0 && d.z != 0.0 {
+            Vector3::new(b.x / d.x, b.y / d.y, b.z / d.z)
+        } else {
+            Vector3::zeros()
+        }
+    } else {
+        j.try_inverse().unwrap_or_else(Matrix3::zeros) * b
     }
 }

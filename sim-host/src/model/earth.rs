@@ -65,6 +65,15 @@ pub struct Geodetic {
     pub alt_m: f64,
 }
 
+/// Sines and cosines of the geodetic latitude and longitude (for the NED DCM).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GeodeticTrig {
+    pub sin_lat: f64,
+    pub cos_lat: f64,
+    pub sin_lon: f64,
+    pub cos_lon: f64,
+}
+
 impl Planet {
     /// Rotating WGS84 Earth with J2-J4.
     pub fn wgs84() -> Self {
@@ -120,30 +129,41 @@ impl Planet {
     /// Geodetic coordinates of an ECF position (closed form of Zhu 1993 / Heikkinen 1982,
     /// exact for points outside the ellipsoid's central region).
     pub fn ecf_to_geodetic(&self, r: &Vector3<f64>) -> Geodetic {
+        let (g, _) = self.ecf_to_geodetic_trig(r, true);
+        g
+    }
+
+    /// Geodetic altitude and the sines and cosines of latitude and longitude of an ECF
+    /// position, without a trigonometric function: cos(lambda) = x / w, sin(lambda) = y / w,
+    /// and the latitude's from the normal direction (w, z + e'^2 z0) of Zhu's closed form.
+    /// `angles = false` leaves `lat_rad` and `lon_rad` at 0 (they cost two `atan2`).
+    #[inline]
+    pub fn ecf_to_geodetic_trig(&self, r: &Vector3<f64>, angles: bool) -> (Geodetic, GeodeticTrig) {
         let (x, y, z) = (r.x, r.y, r.z);
-        let lon = y.atan2(x);
-        match self.shape {
-            Shape::Sphere { radius_m } => {
-                let rho = (x * x + y * y).sqrt();
-                Geodetic {
-                    lat_rad: z.atan2(rho),
-                    lon_rad: lon,
-                    alt_m: r.norm() - radius_m,
-                }
-            }
+        let lon = if angles { y.atan2(x) } else { 0.0 };
+        let w2 = x * x + y * y;
+        let w = w2.sqrt();
+        // The normal's projections: (w, z) on a sphere, (w, z + e'^2 z0) on the ellipsoid.
+        let (alt_m, z_normal) = match self.shape {
+            Shape::Sphere { radius_m } => (r.norm() - radius_m, z),
             Shape::Ellipsoid { a_m: a, f } => {
                 let e2 = f * (2.0 - f);
                 let b = a * (1.0 - f);
                 let ep2 = (a * a - b * b) / (b * b);
-                let w2 = x * x + y * y;
-                let w = w2.sqrt();
                 if w < 1e-9 * a {
                     // On the spin axis.
-                    return Geodetic {
+                    let g = Geodetic {
                         lat_rad: std::f64::consts::FRAC_PI_2.copysign(z),
                         lon_rad: 0.0,
                         alt_m: z.abs() - b,
                     };
+                    let trig = GeodeticTrig {
+                        sin_lat: 1.0f64.copysign(z),
+                        cos_lat: 0.0,
+                        sin_lon: 0.0,
+                        cos_lon: 1.0,
+                    };
+                    return (g, trig);
                 }
                 let z2 = z * z;
                 let f_ = 54.0 * b * b * z2;
@@ -161,13 +181,33 @@ impl Planet {
                 let u = ((w - e2 * r0).powi(2) + z2).sqrt();
                 let v = ((w - e2 * r0).powi(2) + (1.0 - e2) * z2).sqrt();
                 let z0 = b * b * z / (a * v);
-                Geodetic {
-                    lat_rad: (z + ep2 * z0).atan2(w),
-                    lon_rad: lon,
-                    alt_m: u * (1.0 - b * b / (a * v)),
-                }
+                (u * (1.0 - b * b / (a * v)), z + ep2 * z0)
             }
-        }
+        };
+        let lat = if angles { z_normal.atan2(w) } else { 0.0 };
+        let n = (z_normal * z_normal + w2).sqrt();
+        let trig = if w > 0.0 {
+            GeodeticTrig {
+                sin_lat: z_normal / n,
+                cos_lat: w / n,
+                sin_lon: y / w,
+                cos_lon: x / w,
+            }
+        } else {
+            // On the axis of a sphere.
+            GeodeticTrig {
+                sin_lat: if z == 0.0 { 0.0 } else { 1.0f64.copysign(z) },
+                cos_lat: if z == 0.0 { 1.0 } else { 0.0 },
+                sin_lon: 0.0,
+                cos_lon: 1.0,
+            }
+        };
+        let g = Geodetic {
+            lat_rad: lat,
+            lon_rad: lon,
+            alt_m,
+        };
+        (g, trig)
     }
 
     /// Gravitation (mass attraction only) at a position, in the same axes as the position;

@@ -57,6 +57,12 @@ pub fn dcm_ecf_to_eg(lat_rad: f64, lon_rad: f64) -> Matrix3<f64> {
 pub fn dcm_ecf_to_ned(lat_rad: f64, lon_rad: f64) -> Matrix3<f64> {
     let (sp, cp) = lat_rad.sin_cos();
     let (sl, cl) = lon_rad.sin_cos();
+    dcm_ecf_to_ned_trig(sp, cp, sl, cl)
+}
+
+/// [`dcm_ecf_to_ned`] from the sines and cosines of latitude (sp, cp) and longitude (sl, cl).
+#[inline]
+pub fn dcm_ecf_to_ned_trig(sp: f64, cp: f64, sl: f64, cl: f64) -> Matrix3<f64> {
     Matrix3::new(
         -sp * cl,
         -sp * sl,

@@ -71,6 +71,14 @@ const E4: f64 = 71.0 / 1920.0;
 const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
+// Dense output (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.6; their DOPRI5 `CONTD5`):
+// the 4th-order continuous extension of the step.
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
 
 #[allow(clippy::needless_range_loop)]
 fn comb(x: &State, h: f64, terms: &[(f64, &State)]) -> State {
@@ -81,6 +89,15 @@ fn comb(x: &State, h: f64, terms: &[(f64, &State)]) -> State {
         }
     }
     State(out)
+}
+
+/// What the dense output of the last accepted step needs: its start, size, end and stages.
+#[derive(Clone, Debug)]
+struct DenseStep {
+    x0: State,
+    h: f64,
+    x1: State,
+    k: [State; 6],
 }
 
 /// Adaptive Dormand-Prince 5(4) with FSAL and a PI-free standard step controller.
@@ -98,6 +115,9 @@ pub struct DormandPrince {
     pub accepted: u64,
     pub rejected: u64,
     pub evaluations: u64,
+    /// Keep the stages of each accepted step for [`Self::dense_output`].
+    pub keep_dense_output: bool,
+    dense: Option<DenseStep>,
 }
 
 impl DormandPrince {
@@ -110,19 +130,60 @@ impl DormandPrince {
             accepted: 0,
             rejected: 0,
             evaluations: 0,
+            keep_dense_output: false,
+            dense: None,
         }
     }
 
     /// Forget the FSAL derivative (after a discontinuity such as a mode change).
     pub fn reset(&mut self) {
         self.k_last = None;
+        self.dense = None;
     }
 
-    #[allow(clippy::needless_range_loop)]
     /// Take one accepted step from (t, x), at most `h_limit` long. Returns (h taken, x_new).
     pub fn step(
         &mut self,
         f: &mut impl FnMut(f64, &State) -> State,
+        t: f64,
+        x: &State,
+        h_limit: f64,
+    ) -> (f64, State) {
+        self.step_with(&mut |t, x, _| f(t, x), t, x, h_limit)
+    }
+
+    /// The state at `t + theta h` (0 <= theta <= 1) of the last accepted step from `t`, by
+    /// the method's 4th-order continuous extension; `None` unless `keep_dense_output` was set
+    /// for that step. Exact at both ends.
+    #[allow(clippy::needless_range_loop)]
+    pub fn dense_output(&self, theta: f64) -> Option<State> {
+        let d = self.dense.as_ref()?;
+        let [k1, k3, k4, k5, k6, k7] = &d.k;
+        let t1 = 1.0 - theta;
+        let mut out = d.x0.0;
+        for i in 0..N_STATES {
+            let ydiff = d.x1.0[i] - d.x0.0[i];
+            let bspl = d.h * k1.0[i] - ydiff;
+            let r4 = ydiff - d.h * k7.0[i] - bspl;
+            let r5 = d.h
+                * (D1 * k1.0[i]
+                    + D3 * k3.0[i]
+                    + D4 * k4.0[i]
+                    + D5 * k5.0[i]
+                    + D6 * k6.0[i]
+                    + D7 * k7.0[i]);
+            out[i] += theta * (ydiff + t1 * (bspl + theta * (r4 + t1 * r5)));
+        }
+        Some(State(out))
+    }
+
+    #[allow(clippy::needless_range_loop)]
+    /// [`Self::step`] with `f(t, x, endpoint)`: `endpoint` is true for the stage at the step's
+    /// end (t + h, x_new), whose evaluation an accepted step keeps as the next step's first
+    /// stage (FSAL), so that the caller can keep what it found there too.
+    pub fn step_with(
+        &mut self,
+        f: &mut impl FnMut(f64, &State, bool) -> State,
         t: f64,
         x: &State,
         h_limit: f64,
@@ -137,19 +198,21 @@ impl DormandPrince {
             Some(k) => k,
             None => {
                 self.evaluations += 1;
-                f(t, x)
+                f(t, x, false)
             }
         };
         loop {
-            let k2 = f(t + C2 * h, &comb(x, h, &[(A21, &k1)]));
-            let k3 = f(t + C3 * h, &comb(x, h, &[(A31, &k1), (A32, &k2)]));
+            let k2 = f(t + C2 * h, &comb(x, h, &[(A21, &k1)]), false);
+            let k3 = f(t + C3 * h, &comb(x, h, &[(A31, &k1), (A32, &k2)]), false);
             let k4 = f(
                 t + C4 * h,
                 &comb(x, h, &[(A41, &k1), (A42, &k2), (A43, &k3)]),
+                false,
             );
             let k5 = f(
                 t + C5 * h,
                 &comb(x, h, &[(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
+                false,
             );
             let k6 = f(
                 t + h,
@@ -158,13 +221,14 @@ impl DormandPrince {
                     h,
                     &[(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
                 ),
+                false,
             );
             let x_new = comb(
                 x,
                 h,
                 &[(B1, &k1), (B3, &k3), (B4, &k4), (B5, &k5), (B6, &k6)],
             );
-            let k7 = f(t + h, &x_new);
+            let k7 = f(t + h, &x_new, true);
             self.evaluations += 6;
             let mut err2 = 0.0;
             for i in 0..N_STATES {
@@ -196,6 +260,12 @@ impl DormandPrince {
                 // renormalised here: the error control bounds its norm drift, and keeping
                 // k7 exact keeps the method's order.
                 self.k_last = Some(k7);
+                self.dense = self.keep_dense_output.then(|| DenseStep {
+                    x0: *x,
+                    h,
+                    x1: x_new,
+                    k: [k1, k3, k4, k5, k6, k7],
+                });
                 return (h, x_new);
             }
             self.rejected += 1;
@@ -284,5 +354,40 @@ mod tests {
         for i in 0..13 {
             assert!((x.0[i] - y.0[i]).abs() < 1e-9, "component {i}");
         }
+    }
+
+    #[test]
+    fn dense_output_is_fourth_order_inside_the_step_and_exact_at_its_ends() {
+        // Loose enough that the steps below are accepted as asked.
+        let tol = Tolerance {
+            rtol: 1e-2,
+            atol: 1e-2,
+            h_min_s: 1e-9,
+            h_max_s: 1.0,
+        };
+        let mut f = osc;
+        let mut err_mid = |h: f64| {
+            let mut dp = DormandPrince::new(tol, h, [0.0; 3]);
+            dp.keep_dense_output = true;
+            let (h_taken, x1) = dp.step(&mut f, 0.0, &start(), h);
+            assert_eq!(h_taken, h);
+            assert_eq!(dp.dense_output(0.0).unwrap(), start());
+            let end = dp.dense_output(1.0).unwrap();
+            for i in 0..N_STATES {
+                assert!((end.0[i] - x1.0[i]).abs() <= 1e-15, "component {i}");
+            }
+            // x(t) = cos t, exact solution of the oscillator from start().
+            let xm = dp.dense_output(0.4).unwrap();
+            (xm.0[3] - (0.4 * h).cos()).abs()
+        };
+        let (e1, e2) = (err_mid(0.2), err_mid(0.1));
+        assert!(e1 < 1e-5, "{e1}");
+        // local error of a 4th-order interpolant: O(h^5)
+        let order = (e1 / e2).log2();
+        assert!(order > 4.5, "order {order}");
+        // without the flag nothing is kept
+        let mut dp = DormandPrince::new(tol, 0.1, [0.0; 3]);
+        dp.step(&mut f, 0.0, &start(), 0.1);
+        assert!(dp.dense_output(0.5).is_none());
     }
 }

@@ -494,15 +494,17 @@ impl Flight {
         let model = &self.model;
         let mut first: Option<Loads> = None;
         let mut f = |t: f64, x: &State| {
-            let (d, l) = model.derivative(t, x, mode, &u);
             if first.is_none() {
+                let (d, l) = model.derivative(t, x, mode, &u);
                 first = Some(l);
+                d
+            } else {
+                model.stage_derivative(t, x, mode, &u)
             }
-            d
         };
         let x1 = rk4_step(&mut f, t0, &x0, h_s);
         self.loads = first.unwrap_or(self.loads);
-        self.finish_step(t0, x0, t0 + h_s, x1);
+        self.finish_step(t0, x0, t0 + h_s, x1, None);
     }
 
     /// One adaptive Dormand-Prince step of at most `h_max_s`. Returns the step taken.
@@ -516,7 +518,7 @@ impl Flight {
             DormandPrince::new(tol, 1e-4, [r.x, r.y, r.z])
         });
         let (t0, x0, mode) = (self.t_s, self.x, self.mode);
-        let mut h_lim = h_max_s;
+        let h_lim = h_max_s;
         // Commands held over the step; actuators advanced by the step actually taken.
         let u = {
             let mut a = self.actuators;
@@ -530,22 +532,36 @@ impl Flight {
             }
         };
         let model = &self.model;
-        let mut f = |t: f64, x: &State| model.derivative(t, x, mode, &u).0;
-        let (mut h, mut x1) = dp.step(&mut f, t0, &x0, h_lim);
-        // Land the step on the rail exit (secant on the travelled distance).
-        if mode == Mode::Rail {
-            for _ in 0..4 {
-                let s1 = model.derivative(t0 + h, &x1, mode, &u).1.rail_s_m;
-                if s1 <= model.rail.travel_m + 1e-6 {
-                    break;
+        // The loads at the step's end come from its last (FSAL) stage.
+        let mut l1: Option<Loads> = None;
+        dp.keep_dense_output = mode == Mode::Rail;
+        let (mut h, mut x1) = {
+            let mut f = |t: f64, x: &State, endpoint: bool| {
+                if endpoint {
+                    let (d, l) = model.derivative(t, x, mode, &u);
+                    l1 = Some(l);
+                    d
+                } else {
+                    model.stage_derivative(t, x, mode, &u)
                 }
-                let s0 = model.derivative(t0, &x0, mode, &u).1.rail_s_m;
-                let frac = ((model.rail.travel_m - s0) / (s1 - s0)).clamp(0.05, 0.999);
-                h_lim = h * frac;
-                dp.reset();
-                let r = dp.step(&mut f, t0, &x0, h_lim);
-                h = r.0;
-                x1 = r.1;
+            };
+            dp.step_with(&mut f, t0, &x0, h_lim)
+        };
+        // End the step on the rail exit, found on the step's dense output (no re-step; the
+        // step size the controller chose is kept for the next step).
+        if mode == Mode::Rail {
+            let travel = model.rail.travel_m;
+            let s0 = model.rail_s_m(t0, &x0);
+            let s1 = model.rail_s_m(t0 + h, &x1);
+            if s1 > travel + 1e-6 && s0 < travel {
+                if let Some(theta) = rail_exit_theta(model, &dp, t0, h, s0, s1) {
+                    if let Some(x_exit) = dp.dense_output(theta) {
+                        h *= theta;
+                        x1 = x_exit;
+                        l1 = None;
+                        dp.reset();
+                    }
+                }
             }
         }
         if let Some(fins) = &self.model.vehicle.fins {
@@ -554,7 +570,7 @@ impl Flight {
         self.inputs = u;
         // self.loads already holds the loads at (t0, x0) from the previous step's end.
         let mode_before = self.mode;
-        self.finish_step(t0, x0, t0 + h, x1);
+        self.finish_step(t0, x0, t0 + h, x1, l1);
         if self.mode != mode_before {
             dp.reset();
         }
@@ -573,10 +589,14 @@ impl Flight {
         };
     }
 
-    /// Bookkeeping after a step: events, mode changes, extremes.
-    fn finish_step(&mut self, t0: f64, x0: State, t1: f64, x1: State) {
+    /// Bookkeeping after a step: events, mode changes, extremes. `l1`: the loads at
+    /// (t1, x1) if the step already has them.
+    fn finish_step(&mut self, t0: f64, x0: State, t1: f64, x1: State, l1: Option<Loads>) {
         let l0 = self.loads;
-        let (_, mut l1) = self.model.derivative(t1, &x1, self.mode, &self.inputs);
+        let mut l1 = match l1 {
+            Some(l) => l,
+            None => self.model.derivative(t1, &x1, self.mode, &self.inputs).1,
+        };
         self.t_s = t1;
         self.x = x1;
         let interp = |a: f64, b: f64| {
@@ -727,6 +747,51 @@ impl Flight {
         dcm_eci_to_ecf(self.model.planet.omega_radps * self.t_s)
             * frames::dcm_b_to_ref_from_quat(&self.x.q_b_to_eci())
     }
+}
+
+/// Where in the last step of `dp` (from t0, of size h, rail travel s0 at its start and s1 at
+/// its end) the rail travel reaches the rail's end: the fraction theta of the step, by
+/// regula falsi (Illinois) on the dense output, at or just past the end (within 1 nm) so that
+/// the step ending there leaves the rail.
+fn rail_exit_theta(
+    model: &Model,
+    dp: &DormandPrince,
+    t0: f64,
+    h: f64,
+    s0: f64,
+    s1: f64,
+) -> Option<f64> {
+    let travel = model.rail.travel_m;
+    let g = |theta: f64| -> Option<f64> {
+        let x = dp.dense_output(theta)?;
+        Some(model.rail_s_m(t0 + theta * h, &x) - travel)
+    };
+    let (mut lo, mut g_lo, mut hi, mut g_hi) = (0.0, s0 - travel, 1.0, s1 - travel);
+    let mut last_side = 0;
+    for _ in 0..60 {
+        if g_hi <= 1e-9 || hi - lo <= 1e-15 {
+            break;
+        }
+        let mut theta = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+        if !(theta > lo && theta < hi) {
+            theta = 0.5 * (lo + hi);
+        }
+        let g_theta = g(theta)?;
+        if g_theta >= 0.0 {
+            (hi, g_hi) = (theta, g_theta);
+            if last_side == 1 {
+                g_lo *= 0.5;
+            }
+            last_side = 1;
+        } else {
+            (lo, g_lo) = (theta, g_theta);
+            if last_side == -1 {
+                g_hi *= 0.5;
+            }
+            last_side = -1;
+        }
+    }
+    Some(hi)
 }
 
 /// One logged sample.

@@ -406,8 +406,7 @@ impl Vehicle {
     /// (for the J_dot omega term), from the propellant state and its derivative.
     #[inline]
     pub fn mass_props(&self, prop: &PropState, d_prop: &PropState) -> (MassProps, Matrix3<f64>) {
-        let p = self.propulsion.propellant_mass_props(prop);
-        let (dm_p, dx_p, dj_p) = self.propulsion.propellant_mass_props_rate(prop, d_prop);
+        let (p, (dm_p, dx_p, dj_p)) = self.propulsion.propellant_mass_props_and_rate(prop, d_prop);
         let d = &self.dry;
         let m = d.mass_kg + p.mass_kg;
         let x_cg = (d.mass_kg * d.cg_from_nose_m + p.mass_kg * p.cg_from_nose_m) / m;

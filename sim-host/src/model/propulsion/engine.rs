@@ -408,6 +408,21 @@ impl ThrustCurve {
         }
     }
 
+    /// Both of the above with one grain regression solve.
+    pub fn propellant_mass_props_and_rate(
+        &self,
+        state: &PropState,
+        d_state: &PropState,
+    ) -> (MassProps, (f64, f64, Matrix3<f64>)) {
+        match &self.shape {
+            PropellantShape::Grains(g) => g.mass_props_and_rate(state[0], d_state[0]),
+            PropellantShape::Point { .. } => (
+                self.propellant_mass_props(state),
+                self.propellant_mass_props_rate(state, d_state),
+            ),
+        }
+    }
+
     pub fn propellant_mass_props_rate(
         &self,
         state: &PropState,

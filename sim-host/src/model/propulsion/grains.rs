@@ -140,7 +140,26 @@ impl GrainStack {
     /// Mass properties of the stack holding `mass_kg` of propellant.
     pub fn mass_props(&self, mass_kg: f64) -> MassProps {
         let m = mass_kg.clamp(0.0, self.initial_mass_kg);
+        self.mass_props_at(m, self.regression_m(m))
+    }
+
+    /// [`Self::mass_props`] and [`Self::mass_props_rate`] together, with one regression solve.
+    pub fn mass_props_and_rate(
+        &self,
+        mass_kg: f64,
+        dm_dt: f64,
+    ) -> (MassProps, (f64, f64, Matrix3<f64>)) {
+        let m = mass_kg.clamp(0.0, self.initial_mass_kg);
         let x = self.regression_m(m);
+        // The rate's branch below holds only where the clamp left the mass alone.
+        (
+            self.mass_props_at(m, x),
+            self.mass_props_rate_at(mass_kg, x, dm_dt),
+        )
+    }
+
+    /// Mass properties of `m` (within [0, initial]) at its regression `x`.
+    fn mass_props_at(&self, m: f64, x: f64) -> MassProps {
         let r_o2 = self.outer_radius_m.powi(2);
         let r_i = self.initial_inner_radius_m + x;
         let h = self.initial_height_m - 2.0 * x;
@@ -160,7 +179,14 @@ impl GrainStack {
         if !(mass_kg > 0.0 && mass_kg <= self.initial_mass_kg) {
             return (dm_dt, 0.0, Matrix3::zeros());
         }
-        let x = self.regression_m(mass_kg);
+        self.mass_props_rate_at(mass_kg, self.regression_m(mass_kg), dm_dt)
+    }
+
+    /// [`Self::mass_props_rate`] at the regression `x` of `mass_kg`.
+    fn mass_props_rate_at(&self, mass_kg: f64, x: f64, dm_dt: f64) -> (f64, f64, Matrix3<f64>) {
+        if !(mass_kg > 0.0 && mass_kg <= self.initial_mass_kg) {
+            return (dm_dt, 0.0, Matrix3::zeros());
+        }
         let r_o2 = self.outer_radius_m.powi(2);
         let r_i = self.initial_inner_radius_m + x;
         let h = self.initial_height_m - 2.0 * x;

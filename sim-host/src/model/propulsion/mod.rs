@@ -206,6 +206,23 @@ impl Propulsion {
         }
     }
 
+    /// [`Self::propellant_mass_props`] and [`Self::propellant_mass_props_rate`] together
+    /// (the grain stack solves its regression once for both).
+    #[inline]
+    pub fn propellant_mass_props_and_rate(
+        &self,
+        state: &PropState,
+        d_state: &PropState,
+    ) -> (MassProps, (f64, f64, Matrix3<f64>)) {
+        match self {
+            Propulsion::ThrustCurve(m) => m.propellant_mass_props_and_rate(state, d_state),
+            _ => (
+                self.propellant_mass_props(state),
+                self.propellant_mass_props_rate(state, d_state),
+            ),
+        }
+    }
+
     /// Nozzle exit station (where thrust acts when there is no gimbal). 0 for `None`.
     pub fn nozzle_from_nose_m(&self) -> f64 {
         match self {
