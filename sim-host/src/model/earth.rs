@@ -126,8 +126,8 @@ impl Planet {
         }
     }
 
-    /// Geodetic coordinates of an ECF position (closed form of Zhu 1993 / Heikkinen 1982,
-    /// exact for points outside the ellipsoid's central region).
+    /// Geodetic coordinates of an ECF position (Bowring's iteration, twice: exact to rounding
+    /// for points outside the ellipsoid's central region).
     pub fn ecf_to_geodetic(&self, r: &Vector3<f64>) -> Geodetic {
         let (g, _) = self.ecf_to_geodetic_trig(r, true);
         g
@@ -135,17 +135,16 @@ impl Planet {
 
     /// Geodetic altitude and the sines and cosines of latitude and longitude of an ECF
     /// position, without a trigonometric function: cos(lambda) = x / w, sin(lambda) = y / w,
-    /// and the latitude's from the normal direction (w, z + e'^2 z0) of Zhu's closed form.
+    /// and the latitude's from the direction (w, z_n) of the surface normal.
     /// `angles = false` leaves `lat_rad` and `lon_rad` at 0 (they cost two `atan2`).
     #[inline]
     pub fn ecf_to_geodetic_trig(&self, r: &Vector3<f64>, angles: bool) -> (Geodetic, GeodeticTrig) {
         let (x, y, z) = (r.x, r.y, r.z);
-        let lon = if angles { y.atan2(x) } else { 0.0 };
-        let w2 = x * x + y * y;
-        let w = w2.sqrt();
-        // The normal's projections: (w, z) on a sphere, (w, z + e'^2 z0) on the ellipsoid.
-        let (alt_m, z_normal) = match self.shape {
-            Shape::Sphere { radius_m } => (r.norm() - radius_m, z),
+        let w = (x * x + y * y).sqrt();
+        let hypot_inv = |p: f64, q: f64| 1.0 / (p * p + q * q).sqrt();
+        // alt, and the normal's direction (w_n, z_n): radial on a sphere.
+        let (alt_m, w_n, z_n) = match self.shape {
+            Shape::Sphere { radius_m } => (r.norm() - radius_m, w, z),
             Shape::Ellipsoid { a_m: a, f } => {
                 let e2 = f * (2.0 - f);
                 let b = a * (1.0 - f);
@@ -165,31 +164,33 @@ impl Planet {
                     };
                     return (g, trig);
                 }
-                let z2 = z * z;
-                let f_ = 54.0 * b * b * z2;
-                let g = w2 + (1.0 - e2) * z2 - e2 * (a * a - b * b);
-                let c = e2 * e2 * f_ * w2 / (g * g * g);
-                let s = (1.0 + c + (c * c + 2.0 * c).sqrt()).cbrt();
-                let p = f_ / (3.0 * (s + 1.0 / s + 1.0).powi(2) * g * g);
-                let q = (1.0 + 2.0 * e2 * e2 * p).sqrt();
-                let r0 = -(p * e2 * w) / (1.0 + q)
-                    + (0.5 * a * a * (1.0 + 1.0 / q)
-                        - p * (1.0 - e2) * z2 / (q * (1.0 + q))
-                        - 0.5 * p * w2)
-                        .max(0.0)
-                        .sqrt();
-                let u = ((w - e2 * r0).powi(2) + z2).sqrt();
-                let v = ((w - e2 * r0).powi(2) + (1.0 - e2) * z2).sqrt();
-                let z0 = b * b * z / (a * v);
-                (u * (1.0 - b * b / (a * v)), z + ep2 * z0)
+                // Bowring's iteration (1976) on the parametric latitude beta, twice from
+                // tan(beta) = a z / (b w): tan(phi) = (z + e'^2 b sin^3 beta) /
+                // (w - e^2 a cos^3 beta), then tan(beta) = (1 - f) tan(phi). Exact to rounding
+                // from -10 km to 10 000 km (test against Zhu's closed form below).
+                let k = hypot_inv(a * z, b * w);
+                let (mut sin_beta, mut cos_beta) = (a * z * k, b * w * k);
+                let (mut z_n, mut w_n) = (z, w);
+                for it in 0..2 {
+                    z_n = z + ep2 * b * sin_beta.powi(3);
+                    w_n = w - e2 * a * cos_beta.powi(3);
+                    if it == 0 {
+                        let k = hypot_inv((1.0 - f) * z_n, w_n);
+                        (sin_beta, cos_beta) = ((1.0 - f) * z_n * k, w_n * k);
+                    }
+                }
+                let k = hypot_inv(z_n, w_n);
+                let sin_lat = z_n * k;
+                // h = w cos(phi) + z sin(phi) - a sqrt(1 - e^2 sin^2(phi))
+                let alt = w * (w_n * k) + z * sin_lat - a * (1.0 - e2 * sin_lat * sin_lat).sqrt();
+                (alt, w_n, z_n)
             }
         };
-        let lat = if angles { z_normal.atan2(w) } else { 0.0 };
-        let n = (z_normal * z_normal + w2).sqrt();
         let trig = if w > 0.0 {
+            let k = hypot_inv(z_n, w_n);
             GeodeticTrig {
-                sin_lat: z_normal / n,
-                cos_lat: w / n,
+                sin_lat: z_n * k,
+                cos_lat: w_n * k,
                 sin_lon: y / w,
                 cos_lon: x / w,
             }
@@ -203,8 +204,8 @@ impl Planet {
             }
         };
         let g = Geodetic {
-            lat_rad: lat,
-            lon_rad: lon,
+            lat_rad: if angles { z_n.atan2(w_n) } else { 0.0 },
+            lon_rad: if angles { y.atan2(x) } else { 0.0 },
             alt_m,
         };
         (g, trig)
@@ -215,14 +216,15 @@ impl Planet {
     /// Cartesian form of the zonal expansion (eq. 3.32-3.39; ERRATA: reference radius a).
     pub fn gravitation(&self, r: &Vector3<f64>) -> Vector3<f64> {
         let r2 = r.norm_squared();
-        let rn = r2.sqrt();
-        let mu_r3 = self.mu_m3ps2 / (r2 * rn);
+        let inv_r = 1.0 / r2.sqrt();
+        let mu_r2 = self.mu_m3ps2 * inv_r * inv_r;
+        let mu_r3 = mu_r2 * inv_r;
         if self.gravity == GravityModel::Spherical {
             return -mu_r3 * r;
         }
-        let s = r.z / rn;
+        let s = r.z * inv_r;
         let s2 = s * s;
-        let ar = self.gravity_reference_radius_m / rn;
+        let ar = self.gravity_reference_radius_m * inv_r;
         let ar2 = ar * ar;
         // Legendre polynomials P_n(s) and their derivatives P_n'(s), n = 2..4.
         let p2 = 1.5 * s2 - 0.5;
@@ -241,7 +243,7 @@ impl Planet {
             axial += J3 * ar3 * dp3 + J4 * ar4 * dp4;
         }
         let k = -mu_r3 * (1.0 - radial);
-        Vector3::new(k * r.x, k * r.y, k * r.z - self.mu_m3ps2 / r2 * axial)
+        Vector3::new(k * r.x, k * r.y, k * r.z - mu_r2 * axial)
     }
 
     /// Gravitational potential V with g = grad V (for tests and energy checks).
@@ -284,6 +286,61 @@ mod tests {
     use super::*;
 
     const FT: f64 = 0.3048;
+
+    /// Zhu's (1993) closed form, the conversion this module used before Bowring's iteration.
+    fn zhu_1993(r: &Vector3<f64>) -> (f64, f64) {
+        let (a, f) = (WGS84_A_M, WGS84_F);
+        let e2 = f * (2.0 - f);
+        let b = a * (1.0 - f);
+        let ep2 = (a * a - b * b) / (b * b);
+        let (w2, z) = (r.x * r.x + r.y * r.y, r.z);
+        let w = w2.sqrt();
+        let z2 = z * z;
+        let f_ = 54.0 * b * b * z2;
+        let g = w2 + (1.0 - e2) * z2 - e2 * (a * a - b * b);
+        let c = e2 * e2 * f_ * w2 / (g * g * g);
+        let s = (1.0 + c + (c * c + 2.0 * c).sqrt()).cbrt();
+        let p = f_ / (3.0 * (s + 1.0 / s + 1.0).powi(2) * g * g);
+        let q = (1.0 + 2.0 * e2 * e2 * p).sqrt();
+        let r0 = -(p * e2 * w) / (1.0 + q)
+            + (0.5 * a * a * (1.0 + 1.0 / q)
+                - p * (1.0 - e2) * z2 / (q * (1.0 + q))
+                - 0.5 * p * w2)
+                .max(0.0)
+                .sqrt();
+        let u = ((w - e2 * r0).powi(2) + z2).sqrt();
+        let v = ((w - e2 * r0).powi(2) + (1.0 - e2) * z2).sqrt();
+        let z0 = b * b * z / (a * v);
+        ((z + ep2 * z0).atan2(w), u * (1.0 - b * b / (a * v)))
+    }
+
+    #[test]
+    fn bowring_iteration_agrees_with_zhu_closed_form_to_rounding() {
+        let p = Planet::wgs84();
+        for lat_deg in [
+            -89.99, -45.0, 0.0, 0.001, 10.0, 28.5, 50.1, 67.0, 85.0, 89.999,
+        ] {
+            for alt_m in [-10_000.0, 0.0, 300.0, 3_000.0, 80_000.0, 1.0e6, 1.0e7] {
+                let g = Geodetic {
+                    lat_rad: f64::to_radians(lat_deg),
+                    lon_rad: 0.7,
+                    alt_m,
+                };
+                let r = p.geodetic_to_ecf(&g);
+                let (lat_zhu, alt_zhu) = zhu_1993(&r);
+                let (b, trig) = p.ecf_to_geodetic_trig(&r, true);
+                assert!((b.lat_rad - lat_zhu).abs() < 1e-15, "{lat_deg} {alt_m}");
+                // a few ulp of 6.4e6 m
+                assert!((b.alt_m - alt_zhu).abs() < 1e-8, "{lat_deg} {alt_m}");
+                assert!((b.alt_m - alt_m).abs() < 1e-8, "{lat_deg} {alt_m}");
+                let (sl, cl) = b.lat_rad.sin_cos();
+                let (so, co) = b.lon_rad.sin_cos();
+                assert!((trig.sin_lat - sl).abs() < 1e-15 && (trig.cos_lat - cl).abs() < 1e-15);
+                assert!((trig.sin_lon - so).abs() < 1e-15 && (trig.cos_lon - co).abs() < 1e-15);
+                assert_eq!(p.ecf_to_geodetic_trig(&r, false).0.alt_m, b.alt_m);
+            }
+        }
+    }
 
     #[test]
     fn geodetic_round_trip_on_wgs84_and_sphere() {
