@@ -260,12 +260,16 @@ impl DormandPrince {
                 // renormalised here: the error control bounds its norm drift, and keeping
                 // k7 exact keeps the method's order.
                 self.k_last = Some(k7);
-                self.dense = self.keep_dense_output.then(|| DenseStep {
-                    x0: *x,
-                    h,
-                    x1: x_new,
-                    k: [k1, k3, k4, k5, k6, k7],
-                });
+                self.dense = if self.keep_dense_output {
+                    Some(DenseStep {
+                        x0: *x,
+                        h,
+                        x1: x_new,
+                        k: [k1, k3, k4, k5, k6, k7],
+                    })
+                } else {
+                    None
+                };
                 return (h, x_new);
             }
             self.rejected += 1;
