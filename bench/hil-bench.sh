@@ -1,14 +1,22 @@
 #!/usr/bin/env bash
 # HIL loop figures for BENCHMARKS.md: realtime over a pseudo-terminal (1 kHz physics, 500 Hz
 # frames, 60 s) in both protocols, lockstep speed, frame sizes and link utilisation.
-# Not run by CI. Usage: bash bench/hil-bench.sh [DURATION_S]
+# Not run by CI. Usage: bash bench/hil-bench.sh [DURATION_S [RUNS]]
+# BIN=path/to/sim-host runs that binary instead of building this tree (e.g. an older
+# build, for a before/after in the same session). Each case is run RUNS times (default 1);
+# the load average is printed before each run, since this VM is shared.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dur=${1:-60}
-cargo build -q --release -p sim-host
-bin=target/release/sim-host
+runs=${2:-1}
+if [ -z "${BIN:-}" ]; then
+  cargo build -q --release -p sim-host
+fi
+bin=${BIN:-target/release/sim-host}
 echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'), $(uname -r), $(rustc --version)"
-echo "date: $(date -u +%Y-%m-%dT%H:%MZ), load: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "binary: $bin, date: $(date -u +%Y-%m-%dT%H:%MZ)"
+for run in $(seq "$runs"); do
+echo "run $run/$runs, load: $(cut -d' ' -f1-3 /proc/loadavg)"
 for p in postcard mavlink; do
   $bin demo --protocol "$p" --duration-s "$dur" --after-impact-s "$dur" --quiet --json > "/tmp/hil-rt-$p.json"
   python3 - "$p" "/tmp/hil-rt-$p.json" <<'PY'
@@ -16,7 +24,7 @@ import json, sys
 p, f = sys.argv[1], sys.argv[2]
 j = json.load(open(f))
 jt, lt = j["period_jitter_us"], j["latency_us"]
-print(f"realtime {p}: {j['steps']} ticks, {j['realtime_priority']}; tick lateness p50 {jt['p50']:.0f} p99 {jt['p99']:.0f} "
+print(f"realtime {p}: {j['steps']} ticks, {j['realtime_priority']} {j.get('realtime_tuning', '')}; tick lateness p50 {jt['p50']:.0f} p99 {jt['p99']:.0f} "
       f"p99.9 {jt['p999']:.0f} max {jt['max']:.0f} us; missed deadlines {j['missed_deadlines']}, late ticks {j['late_ticks']}; "
       f"|wall - sim| at the end {abs(j['wall_time_s'] - j['sim_time_s']) * 1e3:.3f} ms; "
       f"latency p50 {lt['p50']:.0f} p99 {lt['p99']:.0f} p99.9 {lt['p999']:.0f} max {lt['max']:.0f} us; "
@@ -40,4 +48,5 @@ print(f"  bytes per frame host->board {out_b:.1f} (incl. heartbeats/truth), boar
       f"a real link adds {rt_add_us:.0f} us per round trip; highest lockstep frame rate on it "
       f"{1e6 / (rt_add_us + j['latency_us']['p50']):.0f} Hz (wire time + measured p50 turnaround)")
 PY
+done
 done

@@ -57,14 +57,27 @@ pub fn with_emulator_on_pty<T>(
     emu_cfg: &EmuConfig,
     host: impl FnOnce() -> anyhow::Result<T>,
 ) -> anyhow::Result<(anyhow::Result<T>, std::thread::Result<emu::Summary>)> {
+    with_emulator_on_pty_pinned(master, emu_cfg, None, host)
+}
+
+/// [`with_emulator_on_pty`] with the emulator's thread pinned to `emu_cpus` (in a realtime
+/// demo, the CPUs the physics thread leaves to the link threads: the emulator stands in for
+/// separate hardware and must not delay the physics ticks).
+pub fn with_emulator_on_pty_pinned<T>(
+    master: serialport::TTYPort,
+    emu_cfg: &EmuConfig,
+    emu_cpus: Option<Vec<usize>>,
+    host: impl FnOnce() -> anyhow::Result<T>,
+) -> anyhow::Result<(anyhow::Result<T>, std::thread::Result<emu::Summary>)> {
     let (tx, rx) = protocol::link::from_serial_port(Box::new(master))
         .map_err(|e| anyhow::anyhow!("pseudo-terminal: {e}"))?;
     let stop = AtomicBool::new(false);
     Ok(std::thread::scope(|s| {
         let board = s.spawn(|| {
-            // The emulated board stands in for separate hardware: give it the link threads'
-            // priority so the host's load does not delay its answers (ignored if refused).
-            // (no RT priority: the emulator's loop is not audited for spinning)
+            // No RT priority: the emulator's loop is not audited for spinning.
+            if let Some(c) = &emu_cpus {
+                let _ = crate::hil::clock::pin_current_thread(c);
+            }
             let (mut tx, mut rx) = (tx, rx);
             emu::run(tx.as_mut(), rx.as_mut(), emu_cfg, &stop)
         });
@@ -121,7 +134,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         quiet: a.quiet,
         json: a.json,
     };
-    let (result, board_summary) = with_emulator_on_pty(master, &emu_cfg, || {
+    let emu_cpus = (a.mode != ModeArg::Lockstep)
+        .then(hil::clock::CpuPlan::current)
+        .flatten()
+        .map(|p| p.others);
+    let (result, board_summary) = with_emulator_on_pty_pinned(master, &emu_cfg, emu_cpus, || {
         let (setup_v, site) = setup(&run_args)?;
         Ok((hil::run(setup_v)?, site))
     })?;

@@ -170,6 +170,9 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
         },
         realtime_priority: !a.no_rt,
         after_impact_s: a.after_impact_s.max(0.0),
+        cpu_plan: (!a.no_rt && a.mode != ModeArg::Lockstep)
+            .then(crate::hil::clock::CpuPlan::current)
+            .flatten(),
     };
     let truth_every_frames = (a.frame_rate_hz / 50).max(1);
     Ok((
@@ -209,6 +212,7 @@ pub fn run_summary(r: &RunResult, site: &SiteConfig, a: &Args) -> serde_json::Va
         "wall_time_s": p.wall_time_s,
         "realtime_factor": if p.wall_time_s > 0.0 { p.sim_time_s / p.wall_time_s } else { 0.0 },
         "realtime_priority": match &p.realtime_priority { Ok(()) => "SCHED_FIFO".to_string(), Err(e) => e.clone() },
+        "realtime_tuning": p.tuning,
         "frames": p.frames,
         "frames_sent": c.frames_sent,
         "commands_received": c.commands_received,

@@ -137,6 +137,111 @@ pub fn request_realtime_priority(priority: i32) -> Result<(), String> {
     }
 }
 
+/// The CPUs this process may run on (`sched_getaffinity`), ascending.
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: cpu_set_t is plain data; sched_getaffinity fills the set we own.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+/// Where the threads of a realtime run go: the physics thread alone on one CPU, the link
+/// threads (and a loopback emulator) on the others, so that their system calls and wake-ups
+/// never delay a tick. None with a single CPU.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CpuPlan {
+    pub physics: usize,
+    pub others: Vec<usize>,
+}
+
+impl CpuPlan {
+    /// The physics thread takes the last allowed CPU (CPU 0 takes most device interrupts).
+    pub fn from_allowed(cpus: &[usize]) -> Option<CpuPlan> {
+        let (&physics, others) = cpus.split_last()?;
+        (!others.is_empty()).then(|| CpuPlan {
+            physics,
+            others: others.to_vec(),
+        })
+    }
+
+    /// The plan for this process's CPUs.
+    pub fn current() -> Option<CpuPlan> {
+        Self::from_allowed(&allowed_cpus())
+    }
+}
+
+/// Pin the calling thread to `cpus` (`sched_setaffinity`).
+pub fn pin_current_thread(cpus: &[usize]) -> Result<(), String> {
+    // SAFETY: as in allowed_cpus; tid 0 is the calling thread.
+    let r = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for &c in cpus {
+            libc::CPU_SET(c, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "pinning to CPU {cpus:?} refused ({})",
+            std::io::Error::last_os_error()
+        ))
+    }
+}
+
+/// Lock the process's memory, present and future (`mlockall`), so that no page the physics
+/// thread touches is paged out or faulted in during the flight. Undo with [`unlock_memory`].
+pub fn lock_memory() -> Result<(), String> {
+    // SAFETY: plain syscall.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "mlockall refused ({})",
+            std::io::Error::last_os_error()
+        ))
+    }
+}
+
+pub fn unlock_memory() {
+    // SAFETY: plain syscall.
+    unsafe { libc::munlockall() };
+}
+
+/// Touch `bytes` of the calling thread's stack so that its pages are present before the
+/// first tick (mlockall covers this when it was granted).
+#[inline(never)]
+pub fn prefault_stack() {
+    let mut a = [0u8; 128 * 1024];
+    for i in (0..a.len()).step_by(4096) {
+        a[i] = 1;
+    }
+    std::hint::black_box(&mut a);
+}
+
+/// Timer slack of the calling thread (`PR_SET_TIMERSLACK`): the kernel may delay a
+/// normal-priority thread's wake-up by up to this much (50 us by default) to batch timers.
+/// SCHED_FIFO threads have none; this is for the fallback when FIFO is refused.
+pub fn set_timer_slack_ns(ns: u64) -> Result<(), String> {
+    // SAFETY: plain prctl on the calling thread.
+    let r = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, ns as libc::c_ulong, 0, 0, 0) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "PR_SET_TIMERSLACK refused ({})",
+            std::io::Error::last_os_error()
+        ))
+    }
+}
+
 #[cfg(test)]
 pub mod mock {
     use super::Clock;
@@ -239,5 +344,46 @@ mod tests {
         let t = c.now_ns();
         c.sleep_until_ns(t - 1_000_000);
         assert!(c.now_ns() - t < 50_000_000);
+    }
+
+    #[test]
+    fn the_cpu_plan_puts_physics_alone_on_the_last_cpu() {
+        assert_eq!(CpuPlan::from_allowed(&[]), None);
+        assert_eq!(CpuPlan::from_allowed(&[3]), None);
+        assert_eq!(
+            CpuPlan::from_allowed(&[0, 1]),
+            Some(CpuPlan {
+                physics: 1,
+                others: vec![0]
+            })
+        );
+        assert_eq!(
+            CpuPlan::from_allowed(&[0, 2, 5]),
+            Some(CpuPlan {
+                physics: 5,
+                others: vec![0, 2]
+            })
+        );
+        // this process runs somewhere, and pinning a thread to where it may run works
+        let cpus = allowed_cpus();
+        assert!(!cpus.is_empty());
+        std::thread::spawn(move || {
+            pin_current_thread(&cpus[..1]).unwrap();
+            assert_eq!(allowed_cpus(), cpus[..1].to_vec());
+        })
+        .join()
+        .unwrap();
+    }
+
+    #[test]
+    fn timer_slack_can_be_set() {
+        std::thread::spawn(|| {
+            set_timer_slack_ns(1).unwrap();
+            // SAFETY: plain prctl read-back.
+            let now = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) };
+            assert_eq!(now, 1);
+        })
+        .join()
+        .unwrap();
     }
 }

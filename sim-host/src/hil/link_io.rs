@@ -99,80 +99,149 @@ fn now_ns() -> u64 {
     super::clock::MonotonicClock.now_ns()
 }
 
-/// The sender thread's loop: drain the queue, encode, write; heartbeat at 1 Hz.
-pub fn sender_loop(
-    mut tx: Box<dyn protocol::link::LinkTx>,
-    mut enc: Box<dyn Encoder>,
-    mut queue: rtrb::Consumer<Outgoing>,
+/// The sending side of a link: encodes and writes frames, the Hello (until answered, never
+/// once the flight started) and a heartbeat at 1 Hz. The sender thread drives it in realtime;
+/// in lockstep the physics thread owns it and writes each frame itself.
+pub struct Sender {
+    tx: Box<dyn protocol::link::LinkTx>,
+    enc: Box<dyn Encoder>,
+    buf: Vec<u8>,
     sent: Arc<SentFrames>,
     counters: Arc<LinkCounters>,
     hello: Option<Hello>,
-) {
-    let mut buf = Vec::with_capacity(512);
-    let start = now_ns();
-    let mut next_heartbeat = start;
-    let mut next_hello = start;
-    loop {
-        // The handshake: resend the Hello every 250 ms until the board answers, but never
-        // once the flight has started (an accepted Hello starts a new run on the board).
-        if let Some(h) = hello {
-            let now = now_ns();
-            if now >= next_hello
-                && counters.board_hello_version.load(Ordering::Acquire) == 0
-                && !counters.flight_started.load(Ordering::Acquire)
-            {
-                buf.clear();
-                enc.hello(&h, &mut buf);
-                if !buf.is_empty() && tx.send(&buf).is_err() {
-                    counters.send_errors.fetch_add(1, Ordering::Relaxed);
-                }
-                next_hello = now + 250_000_000;
+    start_ns: u64,
+    next_heartbeat_ns: u64,
+    next_hello_ns: u64,
+}
+
+impl Sender {
+    pub fn new(
+        tx: Box<dyn protocol::link::LinkTx>,
+        enc: Box<dyn Encoder>,
+        sent: Arc<SentFrames>,
+        counters: Arc<LinkCounters>,
+        hello: Option<Hello>,
+    ) -> Self {
+        let start_ns = now_ns();
+        Sender {
+            tx,
+            enc,
+            buf: Vec::with_capacity(512),
+            sent,
+            counters,
+            hello,
+            start_ns,
+            next_heartbeat_ns: start_ns,
+            next_hello_ns: start_ns,
+        }
+    }
+
+    fn write_buf(&mut self) -> bool {
+        if self.buf.is_empty() {
+            return true;
+        }
+        match self.tx.send(&self.buf) {
+            Ok(()) => {
+                self.counters
+                    .bytes_sent
+                    .fetch_add(self.buf.len() as u64, Ordering::Relaxed);
+                true
+            }
+            Err(_) => {
+                self.counters.send_errors.fetch_add(1, Ordering::Relaxed);
+                false
             }
         }
-        let mut did = false;
-        while let Ok(item) = queue.pop() {
-            did = true;
-            buf.clear();
-            enc.encode(&item, &mut buf);
-            // Record the frame before it goes out: its answer can be back (and looked up by
-            // its echoed time) before `send` returns.
+    }
+
+    /// The handshake: resend the Hello every 250 ms until the board answers, but never once
+    /// the flight has started (an accepted Hello starts a new run on the board).
+    pub fn poll_hello(&mut self, now: u64) {
+        let Some(h) = self.hello else { return };
+        if now >= self.next_hello_ns
+            && self.counters.board_hello_version.load(Ordering::Acquire) == 0
+            && !self.counters.flight_started.load(Ordering::Acquire)
+        {
+            self.buf.clear();
+            self.enc.hello(&h, &mut self.buf);
+            self.write_buf();
+            self.next_hello_ns = now + 250_000_000;
+        }
+    }
+
+    /// Encode `items` and write them in one go (one syscall, one wake-up of the other side).
+    /// A frame is recorded as sent before it goes out: its answer can be back, and looked up
+    /// by its echoed time, before `send` returns.
+    pub fn send_items(&mut self, items: &[Outgoing]) {
+        self.buf.clear();
+        let mut frames = 0;
+        for item in items {
+            self.enc.encode(item, &mut self.buf);
             if let Outgoing::Frame(f) = item {
-                sent.record(f.seq, f.time_us, now_ns());
-            }
-            match tx.send(&buf) {
-                Ok(()) => {
-                    counters
-                        .bytes_sent
-                        .fetch_add(buf.len() as u64, Ordering::Relaxed);
-                    if let Outgoing::Frame(_) = item {
-                        counters.frames_sent.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-                Err(_) => {
-                    counters.send_errors.fetch_add(1, Ordering::Relaxed);
-                }
+                self.sent.record(f.seq, f.time_us, now_ns());
+                frames += 1;
             }
         }
-        let now = now_ns();
-        if now >= next_heartbeat {
-            buf.clear();
-            enc.heartbeat(((now - start) / 1_000_000) as u32, &mut buf);
-            if !buf.is_empty() && tx.send(&buf).is_err() {
-                counters.send_errors.fetch_add(1, Ordering::Relaxed);
-            }
-            next_heartbeat += 1_000_000_000;
+        if self.write_buf() {
+            self.counters
+                .frames_sent
+                .fetch_add(frames, Ordering::Relaxed);
         }
-        if counters.stop.load(Ordering::Relaxed) && queue.is_empty() {
+    }
+
+    /// The 1 Hz heartbeat, if due at `now`.
+    pub fn poll_heartbeat(&mut self, now: u64) {
+        if now >= self.next_heartbeat_ns {
+            self.buf.clear();
+            self.enc
+                .heartbeat(((now - self.start_ns) / 1_000_000) as u32, &mut self.buf);
+            self.write_buf();
+            self.next_heartbeat_ns += 1_000_000_000;
+            if self.next_heartbeat_ns <= now {
+                self.next_heartbeat_ns = now + 1_000_000_000; // after a stall: no burst
+            }
+        }
+    }
+
+    /// Whether the Hello is still being offered (the sender thread polls faster then).
+    fn offering_hello(&self) -> bool {
+        self.hello.is_some() && !self.counters.flight_started.load(Ordering::Relaxed)
+    }
+}
+
+/// The sender thread's loop: drain the queue, encode, write; heartbeat at 1 Hz.
+pub fn sender_loop(mut s: Sender, mut queue: rtrb::Consumer<Outgoing>) {
+    // What the physics thread queued since the last wake-up goes out in one write (a frame
+    // and its ground truth, or a backlog after a stall), at most BATCH items at a time.
+    const BATCH: usize = 16;
+    let mut batch: Vec<Outgoing> = Vec::with_capacity(BATCH);
+    loop {
+        s.poll_hello(now_ns());
+        let mut did = false;
+        loop {
+            batch.clear();
+            while batch.len() < BATCH {
+                match queue.pop() {
+                    Ok(item) => batch.push(item),
+                    Err(_) => break,
+                }
+            }
+            if batch.is_empty() {
+                break;
+            }
+            did = true;
+            s.send_items(&batch);
+        }
+        s.poll_heartbeat(now_ns());
+        if s.counters.stop.load(Ordering::Relaxed) && queue.is_empty() {
             break;
         }
         if !did {
-            std::thread::park_timeout(Duration::from_millis(
-                if hello.is_some() && !counters.flight_started.load(Ordering::Relaxed) {
-                    10
-                } else {
-                    50
-                },
-            ));
+            std::thread::park_timeout(Duration::from_millis(if s.offering_hello() {
+                10
+            } else {
+                50
+            }));
         }
     }
 }
@@ -187,37 +256,64 @@ pub struct ReceiverReport {
     pub duplicates: u64,
 }
 
-/// The receiver thread's loop: read with a short timeout, decode, pair, queue, wake.
-#[allow(clippy::too_many_arguments)]
-pub fn receiver_loop(
-    mut rx: Box<dyn protocol::link::LinkRx>,
-    mut dec: Box<dyn Decoder>,
-    mut queue: rtrb::Producer<Arrived>,
+/// The receiving side of a link: reads, decodes, pairs each command with its frame (seq,
+/// or the echoed time for MAVLink) for the latency, and hands it on. The receiver thread
+/// drives it in realtime; in lockstep the physics thread reads the answers itself.
+pub struct Receiver {
+    rx: Box<dyn protocol::link::LinkRx>,
+    dec: Box<dyn Decoder>,
+    buf: Vec<u8>,
     sent: Arc<SentFrames>,
     counters: Arc<LinkCounters>,
-    physics: Arc<std::sync::OnceLock<std::thread::Thread>>,
-) -> ReceiverReport {
-    let mut buf = vec![0u8; 4096];
-    let mut report = ReceiverReport::default();
-    let mut last_seq: Option<u32> = None;
-    while !counters.stop.load(Ordering::Relaxed) {
-        let n = match rx.recv(&mut buf, Duration::from_millis(5)) {
+    last_seq: Option<u32>,
+    pub report: ReceiverReport,
+}
+
+impl Receiver {
+    pub fn new(
+        rx: Box<dyn protocol::link::LinkRx>,
+        dec: Box<dyn Decoder>,
+        sent: Arc<SentFrames>,
+        counters: Arc<LinkCounters>,
+    ) -> Self {
+        Receiver {
+            rx,
+            dec,
+            buf: vec![0u8; 4096],
+            sent,
+            counters,
+            last_seq: None,
+            report: ReceiverReport::default(),
+        }
+    }
+
+    /// Wait up to `timeout` for bytes and decode them; `on_cmd` gets every new command in
+    /// stream order. Returns how many commands it got. A receive error is counted and
+    /// waited out for 5 ms (the link may come back; the caller's timeouts decide).
+    pub fn poll(&mut self, timeout: Duration, on_cmd: &mut dyn FnMut(Arrived)) -> usize {
+        let n = match self.rx.recv(&mut self.buf, timeout) {
             Ok(n) => n,
             Err(_) => {
-                counters.recv_errors.fetch_add(1, Ordering::Relaxed);
+                self.counters.recv_errors.fetch_add(1, Ordering::Relaxed);
                 std::thread::sleep(Duration::from_millis(5));
-                continue;
+                return 0;
             }
         };
         if n == 0 {
-            continue;
+            return 0;
         }
         let now = now_ns();
-        counters
+        self.counters
             .bytes_received
             .fetch_add(n as u64, Ordering::Relaxed);
-        let mut woke = false;
-        dec.decode(&buf[..n], &mut |d| {
+        let mut got = 0;
+        let (sent, counters, report, last_seq) = (
+            &self.sent,
+            &self.counters,
+            &mut self.report,
+            &mut self.last_seq,
+        );
+        self.dec.decode(&self.buf[..n], &mut |d| {
             let cmd = match d {
                 Decoded::Command(c) => Some(c),
                 Decoded::CommandEcho { mut cmd, time_usec } => {
@@ -243,35 +339,47 @@ pub fn receiver_loop(
             if let Some(c) = cmd {
                 // The board's failsafe command repeats the seq of the last frame it answered:
                 // it is news (fins neutral), not a duplicate.
-                if last_seq == Some(c.seq) && c.flags & protocol::status::FAILSAFE == 0 {
+                if *last_seq == Some(c.seq) && c.flags & protocol::status::FAILSAFE == 0 {
                     report.duplicates += 1;
                     return;
                 }
-                last_seq = Some(c.seq);
+                *last_seq = Some(c.seq);
                 if let Some(t) = sent.sent_ns(c.seq) {
                     report.latency.record_ns(now.saturating_sub(t));
                 }
                 counters.commands_received.fetch_add(1, Ordering::Relaxed);
-                if queue
-                    .push(Arrived {
-                        cmd: c,
-                        arrival_ns: now,
-                    })
-                    .is_err()
-                {
-                    counters.stale_commands.fetch_add(1, Ordering::Relaxed);
-                }
-                woke = true;
+                got += 1;
+                on_cmd(Arrived {
+                    cmd: c,
+                    arrival_ns: now,
+                });
             }
         });
-        let (crc, other) = dec.errors();
-        counters.crc_errors.store(crc, Ordering::Relaxed);
-        counters.decode_errors.store(other, Ordering::Relaxed);
-        if woke {
+        let (crc, other) = self.dec.errors();
+        self.counters.crc_errors.store(crc, Ordering::Relaxed);
+        self.counters.decode_errors.store(other, Ordering::Relaxed);
+        got
+    }
+}
+
+/// The receiver thread's loop: read with a short timeout, decode, pair, queue, wake.
+pub fn receiver_loop(
+    mut r: Receiver,
+    mut queue: rtrb::Producer<Arrived>,
+    physics: Arc<std::sync::OnceLock<std::thread::Thread>>,
+) -> ReceiverReport {
+    let counters = r.counters.clone();
+    while !counters.stop.load(Ordering::Relaxed) {
+        let got = r.poll(Duration::from_millis(5), &mut |a| {
+            if queue.push(a).is_err() {
+                counters.stale_commands.fetch_add(1, Ordering::Relaxed);
+            }
+        });
+        if got > 0 {
             if let Some(t) = physics.get() {
                 t.unpark();
             }
         }
     }
-    report
+    r.report
 }

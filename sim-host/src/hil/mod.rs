@@ -9,6 +9,9 @@
 //!   push a run record       --- SPSC ------------------------------>  log task: RUN.csv
 //!   atomics (t, alt)        ------------------------------------------>  status line
 //! ```
+//!
+//! That is realtime. In lockstep there are no link threads: the physics thread writes each
+//! frame and reads its answer itself (`PhysicsPorts::direct`), since it waits for it anyway.
 pub mod clock;
 pub mod codec;
 pub mod link_io;
@@ -20,6 +23,7 @@ pub mod stats;
 use codec::ProtocolKind;
 use link_io::{ReceiverReport, SentFrames};
 use protocol::link::LinkSpec;
+use session::Pace;
 use session::{
     Arrived, HostCommands, LinkCounters, Outgoing, PhysicsPorts, PhysicsReport, RunConfig,
     RunRecord,
@@ -98,6 +102,38 @@ const LOG_QUEUE: usize = 32_768;
 /// How long the host waits for the board's Hello before the flight.
 pub const HELLO_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(3);
 
+/// Before the flight: wait until `done` (the board's Hello, a peer's first datagram) or
+/// `timeout`. In lockstep nobody else reads the link yet, so this reads it (and offers the
+/// Hello, and the heartbeat) itself; commands arriving this early answer no frame and are
+/// counted stale.
+fn pre_flight_wait(
+    ports: &mut PhysicsPorts,
+    timeout: std::time::Duration,
+    done: impl Fn(&LinkCounters) -> bool,
+) -> bool {
+    let t0 = std::time::Instant::now();
+    let counters = ports.counters.clone();
+    loop {
+        if done(&counters) {
+            return true;
+        }
+        if t0.elapsed() > timeout {
+            return false;
+        }
+        match ports.direct.as_mut() {
+            Some((tx, rx)) => {
+                let now = clock::Clock::now_ns(&clock::MonotonicClock);
+                tx.poll_hello(now);
+                tx.poll_heartbeat(now);
+                rx.poll(std::time::Duration::from_millis(2), &mut |_| {
+                    counters.stale_commands.fetch_add(1, Ordering::Relaxed);
+                });
+            }
+            None => std::thread::sleep(std::time::Duration::from_millis(1)),
+        }
+    }
+}
+
 /// Run: start the threads and tasks, fly, stop everything, flush the log.
 pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
     let RunSetup {
@@ -122,6 +158,7 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
         cmd_in: None,
         log: log.is_some().then_some(log_p),
         sender: None,
+        direct: None,
         counters: counters.clone(),
     };
 
@@ -131,10 +168,6 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
         let (tx, rx) = protocol::link::open(spec)
             .map_err(|e| anyhow::anyhow!("cannot open link {spec}: {e}"))?;
         let (enc, dec) = codec::split(protocol, max_fin_rad);
-        let (out_p, out_c) = rtrb::RingBuffer::<Outgoing>::new(4096);
-        let (cmd_p, cmd_c) = rtrb::RingBuffer::<Arrived>::new(1024);
-        ports.out = Some(out_p);
-        ports.cmd_in = Some(cmd_c);
         let hello = protocol::Hello {
             protocol_version: protocol::PROTOCOL_VERSION,
             role: 0,
@@ -143,73 +176,77 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
             gyro_range_radps: 2000f32.to_radians(),
             max_fin_rad,
         };
-        let (s2, c2) = (sent.clone(), counters.clone());
         let send_hello = (protocol == ProtocolKind::Postcard).then_some(hello);
-        // In realtime the link threads run at SCHED_FIFO below the physics thread: they only
-        // block on I/O (never spin), and this keeps other load off the frame-to-command path.
-        // Measured (bench/hil-bench.sh): SCHED_FIFO link threads made the physics thread's
-        // p99 lateness worse on this 2-core VM (~500 us against ~100 us), so they run at
-        // normal priority.
-        let io_rt = false;
-        let sh = std::thread::Builder::new()
-            .name("link-tx".into())
-            .spawn(move || {
-                if io_rt {
-                    let _ = clock::request_realtime_priority(40);
-                }
-                link_io::sender_loop(tx, enc, out_c, s2, c2, send_hello)
-            })?;
-        ports.sender = Some(sh.thread().clone());
-        sender_handle = Some(sh);
-        let (s3, c3, p3) = (sent.clone(), counters.clone(), physics_thread.clone());
-        receiver_handle = Some(std::thread::Builder::new().name("link-rx".into()).spawn(
-            move || {
-                if io_rt {
-                    let _ = clock::request_realtime_priority(40);
-                }
-                link_io::receiver_loop(rx, dec, cmd_p, s3, c3, p3)
-            },
-        )?);
+        let tx = link_io::Sender::new(tx, enc, sent.clone(), counters.clone(), send_hello);
+        let rx = link_io::Receiver::new(rx, dec, sent.clone(), counters.clone());
+        if cfg.pace == Pace::Lockstep {
+            // Lockstep: the physics thread writes each frame and reads its answer itself.
+            ports.direct = Some((tx, rx));
+        } else {
+            let (out_p, out_c) = rtrb::RingBuffer::<Outgoing>::new(4096);
+            let (cmd_p, cmd_c) = rtrb::RingBuffer::<Arrived>::new(1024);
+            ports.out = Some(out_p);
+            ports.cmd_in = Some(cmd_c);
+            // The link threads run at normal priority, on the CPUs the physics thread does
+            // not use (when pinning). Measured (bench/hil-bench.sh): SCHED_FIFO link threads
+            // sharing the physics thread's CPU made its p99 lateness worse on this 2-core VM
+            // (~500 us against ~200 us).
+            let io_cpus = cfg.cpu_plan.as_ref().map(|p| p.others.clone());
+            let io_cpus2 = io_cpus.clone();
+            let sh = std::thread::Builder::new()
+                .name("link-tx".into())
+                .spawn(move || {
+                    if let Some(c) = io_cpus {
+                        let _ = clock::pin_current_thread(&c);
+                    }
+                    link_io::sender_loop(tx, out_c)
+                })?;
+            ports.sender = Some(sh.thread().clone());
+            sender_handle = Some(sh);
+            let p3 = physics_thread.clone();
+            receiver_handle = Some(std::thread::Builder::new().name("link-rx".into()).spawn(
+                move || {
+                    if let Some(c) = io_cpus2 {
+                        let _ = clock::pin_current_thread(&c);
+                    }
+                    link_io::receiver_loop(rx, cmd_p, p3)
+                },
+            )?);
+        }
     }
 
     // Postcard: the Hello handshake comes before the flight (its reply tells the version).
     if link.is_some() && protocol == ProtocolKind::Postcard {
-        let t0 = std::time::Instant::now();
-        loop {
-            let v = counters.board_hello_version.load(Ordering::Acquire);
-            if v != 0 {
-                let version = (v - 1) as u16;
-                if version != protocol::PROTOCOL_VERSION {
-                    counters.stop.store(true, Ordering::Release);
-                    anyhow::bail!("the board speaks protocol version {version}, this host {}: refusing to run (update the firmware or sim-host)", protocol::PROTOCOL_VERSION);
-                }
-                break;
-            }
-            if t0.elapsed() > HELLO_TIMEOUT {
-                counters.stop.store(true, Ordering::Release);
-                anyhow::bail!(
-                    "no Hello from the board within {} s on {} (is it connected and speaking postcard? try --protocol mavlink)",
-                    HELLO_TIMEOUT.as_secs(),
-                    link.as_ref().map(|l| l.to_string()).unwrap_or_default()
-                );
-            }
-            std::thread::sleep(std::time::Duration::from_millis(2));
+        let answered = pre_flight_wait(&mut ports, HELLO_TIMEOUT, |c| {
+            c.board_hello_version.load(Ordering::Acquire) != 0
+        });
+        if !answered {
+            counters.stop.store(true, Ordering::Release);
+            anyhow::bail!(
+                "no Hello from the board within {} s on {} (is it connected and speaking postcard? try --protocol mavlink)",
+                HELLO_TIMEOUT.as_secs(),
+                link.as_ref().map(|l| l.to_string()).unwrap_or_default()
+            );
+        }
+        let version = (counters.board_hello_version.load(Ordering::Acquire) - 1) as u16;
+        if version != protocol::PROTOCOL_VERSION {
+            counters.stop.store(true, Ordering::Release);
+            anyhow::bail!("the board speaks protocol version {version}, this host {}: refusing to run (update the firmware or sim-host)", protocol::PROTOCOL_VERSION);
         }
     }
 
     // `udpin` cannot send before the peer has spoken: wait for its first datagram rather
     // than fly the first frames into nowhere.
     if let Some(spec @ LinkSpec::UdpIn(_)) = &link {
-        let t0 = std::time::Instant::now();
-        while counters.bytes_received.load(Ordering::Relaxed) == 0 {
-            if t0.elapsed() > protocol::link::DEFAULT_CONNECT_TIMEOUT {
-                counters.stop.store(true, Ordering::Release);
-                anyhow::bail!(
-                    "{spec}: no peer spoke within {} s (udpin answers the last sender; have the board send first)",
-                    protocol::link::DEFAULT_CONNECT_TIMEOUT.as_secs()
-                );
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
+        let spoke = pre_flight_wait(&mut ports, protocol::link::DEFAULT_CONNECT_TIMEOUT, |c| {
+            c.bytes_received.load(Ordering::Relaxed) != 0
+        });
+        if !spoke {
+            counters.stop.store(true, Ordering::Release);
+            anyhow::bail!(
+                "{spec}: no peer spoke within {} s (udpin answers the last sender; have the board send first)",
+                protocol::link::DEFAULT_CONNECT_TIMEOUT.as_secs()
+            );
         }
     }
 
@@ -285,7 +322,10 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
         h.thread().unpark();
         let _ = h.join();
     }
-    let receiver = receiver_handle.and_then(|h| h.join().ok());
+    let mut physics = physics;
+    let receiver = receiver_handle
+        .and_then(|h| h.join().ok())
+        .or_else(|| physics.receiver.take());
     Ok(RunResult {
         physics,
         receiver,

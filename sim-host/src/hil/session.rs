@@ -4,9 +4,13 @@
 //! Once it runs, the physics thread never allocates, blocks on I/O, waits on a lock or logs:
 //! it pushes sensor frames to the link's sender thread (and unparks it), takes the newest fin
 //! command from the link's receiver thread, and pushes one record per sensor frame to the
-//! log task. In lockstep it parks until the command answering its frame arrives (or a
-//! timeout), which is the point of lockstep; in realtime it only sleeps to its deadlines.
+//! log task. In realtime it only sleeps to its deadlines (pinned to its own CPU, memory
+//! locked, see [`realtime_tuning`]). In lockstep, which waits for the board by definition, it
+//! owns the link: it encodes and writes each frame and blocks reading until the answer (or a
+//! timeout), without the two hand-offs through the link threads; the answers applied, and so
+//! the bits of the flight, are the same either way.
 use super::clock::{Clock, MonotonicClock, Ticker};
+use super::link_io::{Receiver, ReceiverReport, Sender};
 use super::stats::Histogram;
 use crate::model::sequence::{Commands, Sequence};
 use crate::model::sim::{Flight, Record};
@@ -44,6 +48,8 @@ pub struct RunConfig {
     pub realtime_priority: bool,
     /// Keep flying this long after impact before stopping.
     pub after_impact_s: f64,
+    /// Realtime: where the physics and link threads run (None: wherever the kernel likes).
+    pub cpu_plan: Option<super::clock::CpuPlan>,
 }
 
 impl Default for RunConfig {
@@ -57,6 +63,7 @@ impl Default for RunConfig {
             on_timeout: OnTimeout::Stop,
             realtime_priority: true,
             after_impact_s: 0.5,
+            cpu_plan: None,
         }
     }
 }
@@ -123,7 +130,12 @@ pub struct PhysicsReport {
     pub frames: u64,
     pub commands_applied: u64,
     pub realtime_priority: Result<(), String>,
+    /// What the real-time tuning got (CPU pinning, locked memory, timer slack), for the
+    /// summary; empty in lockstep.
+    pub tuning: Vec<String>,
     pub stopped_by_timeout: Option<String>,
+    /// Lockstep: the link's receiving side ran on this thread; its report.
+    pub receiver: Option<ReceiverReport>,
 }
 
 /// The physics thread's end of the queues.
@@ -133,6 +145,9 @@ pub struct PhysicsPorts {
     pub log: Option<rtrb::Producer<RunRecord>>,
     /// The link sender thread, unparked after each push.
     pub sender: Option<std::thread::Thread>,
+    /// Lockstep: the link itself. The physics thread writes each frame and reads the answer
+    /// (it waits for it anyway), which saves two thread hand-offs per frame.
+    pub direct: Option<(Sender, Receiver)>,
     pub counters: Arc<LinkCounters>,
 }
 
@@ -198,6 +213,32 @@ pub fn frame_of(seq: u32, s: &SensorSample) -> SensorFrame {
     f
 }
 
+/// Before a realtime flight (FIFO requested): pin the physics thread to its CPU, lock the
+/// memory and fault in the stack; without FIFO, at least take the timer slack down to 1 ns.
+/// Returns what was done or refused, for the summary (each refusal only costs timing).
+fn realtime_tuning(cfg: &RunConfig, fifo: bool) -> Vec<String> {
+    use super::clock;
+    let mut done = Vec::new();
+    if let Some(plan) = &cfg.cpu_plan {
+        done.push(match clock::pin_current_thread(&[plan.physics]) {
+            Ok(()) => format!("physics on CPU {}", plan.physics),
+            Err(e) => e,
+        });
+    }
+    done.push(match clock::lock_memory() {
+        Ok(()) => "memory locked".to_string(),
+        Err(e) => e,
+    });
+    clock::prefault_stack();
+    if !fifo {
+        done.push(match clock::set_timer_slack_ns(1) {
+            Ok(()) => "timer slack 1 ns".to_string(),
+            Err(e) => e,
+        });
+    }
+    done
+}
+
 /// The physics loop. Runs on its own thread; returns when the duration is flown, the flight
 /// has ended, or (lockstep) the board did not answer and `on_timeout` is `Stop`.
 pub fn physics_loop(
@@ -208,11 +249,18 @@ pub fn physics_loop(
     host: &HostCommands,
     truth_every_frames: u64,
 ) -> PhysicsReport {
-    let realtime_priority = if cfg.realtime_priority && cfg.pace == Pace::Realtime {
+    let tune = cfg.realtime_priority && cfg.pace == Pace::Realtime;
+    let realtime_priority = if tune {
         super::clock::request_realtime_priority(50)
     } else {
         Err("not requested".into())
     };
+    let mut tuning = Vec::new();
+    let mut locked = false;
+    if tune {
+        tuning = realtime_tuning(cfg, realtime_priority.is_ok());
+        locked = tuning.iter().any(|t| t == "memory locked");
+    }
     let clock = MonotonicClock;
     let rate = cfg.physics_rate_hz.max(1);
     let h = 1.0 / rate as f64;
@@ -273,12 +321,24 @@ pub fn physics_loop(
                 ..tick_sample
             };
             let frame = frame_of(seq, &sample);
+            let with_truth = truth_every_frames > 0 && frames.is_multiple_of(truth_every_frames);
+            if let Some((tx, _)) = ports.direct.as_mut() {
+                // Lockstep: the frame and its ground truth in one write.
+                if with_truth {
+                    tx.send_items(&[
+                        Outgoing::Frame(frame),
+                        Outgoing::Truth(super::mavcodec::truth_of(&flight.observe())),
+                    ]);
+                } else {
+                    tx.send_items(&[Outgoing::Frame(frame)]);
+                }
+                tx.poll_heartbeat(clock.now_ns());
+            }
             if let Some(out) = ports.out.as_mut() {
                 if out.push(Outgoing::Frame(frame)).is_err() {
                     counters.tx_overflow.fetch_add(1, Ordering::Relaxed);
                 }
-                if truth_every_frames > 0
-                    && frames.is_multiple_of(truth_every_frames)
+                if with_truth
                     && out
                         .push(Outgoing::Truth(super::mavcodec::truth_of(
                             &flight.observe(),
@@ -306,32 +366,37 @@ pub fn physics_loop(
             frames += 1;
             // Lockstep: wait for the command answering this frame.
             if cfg.pace == Pace::Lockstep {
-                if let Some(rx) = ports.cmd_in.as_mut() {
+                if let Some((_, rx)) = ports.direct.as_mut() {
                     let t_wait = clock.now_ns();
                     let limit = cfg.lockstep_timeout.as_nanos() as u64;
                     let mut answered = false;
                     loop {
-                        while let Ok(a) = rx.pop() {
-                            if a.cmd.seq == seq {
-                                answered = true;
-                                last_cmd = Some(a.cmd);
-                                commands = commands_from(&a.cmd);
-                                commands_applied += 1;
-                            } else {
-                                counters.stale_commands.fetch_add(1, Ordering::Relaxed);
-                            }
-                        }
+                        // Every command read is looked at: the answer is applied, anything
+                        // else (a late answer to an earlier frame) is counted stale.
+                        rx.poll(
+                            Duration::from_nanos(
+                                limit
+                                    .saturating_sub(clock.now_ns() - t_wait)
+                                    .clamp(1_000, 5_000_000),
+                            ),
+                            &mut |a| {
+                                if a.cmd.seq == seq {
+                                    answered = true;
+                                    last_cmd = Some(a.cmd);
+                                    commands = commands_from(&a.cmd);
+                                    commands_applied += 1;
+                                } else {
+                                    counters.stale_commands.fetch_add(1, Ordering::Relaxed);
+                                }
+                            },
+                        );
                         if answered {
                             break;
                         }
-                        let waited = clock.now_ns() - t_wait;
-                        if waited >= limit {
+                        if clock.now_ns() - t_wait >= limit {
                             counters.lockstep_timeouts.fetch_add(1, Ordering::Relaxed);
                             break;
                         }
-                        std::thread::park_timeout(Duration::from_nanos(
-                            (limit - waited).min(2_000_000),
-                        ));
                     }
                     if !answered && cfg.on_timeout == OnTimeout::Stop {
                         stopped_by_timeout = Some(format!(
@@ -357,6 +422,9 @@ pub fn physics_loop(
         t.unpark();
     }
     let wall = clock.now_ns() - start_ns;
+    if locked {
+        super::clock::unlock_memory();
+    }
     PhysicsReport {
         steps: k,
         jitter,
@@ -367,7 +435,9 @@ pub fn physics_loop(
         frames,
         commands_applied,
         realtime_priority,
+        tuning,
         stopped_by_timeout,
+        receiver: ports.direct.map(|(_, rx)| rx.report),
         flight,
     }
 }
