@@ -186,6 +186,11 @@ impl Sender {
             self.counters
                 .frames_sent
                 .fetch_add(frames, Ordering::Relaxed);
+        } else if frames > 1 {
+            // One send error per frame that did not go out (write_buf counted the first).
+            self.counters
+                .send_errors
+                .fetch_add(frames - 1, Ordering::Relaxed);
         }
     }
 
@@ -382,4 +387,81 @@ pub fn receiver_loop(
         }
     }
     r.report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    type Writes = Arc<Mutex<Vec<Vec<u8>>>>;
+
+    /// Records each write; fails them all when `fail`.
+    struct Wire {
+        writes: Writes,
+        fail: bool,
+    }
+
+    impl protocol::link::LinkTx for Wire {
+        fn send(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+            if self.fail {
+                return Err(std::io::Error::new(std::io::ErrorKind::BrokenPipe, "gone"));
+            }
+            self.writes.lock().unwrap().push(bytes.to_vec());
+            Ok(())
+        }
+    }
+
+    fn frames(n: u32) -> Vec<Outgoing> {
+        (0..n)
+            .map(|seq| {
+                Outgoing::Frame(protocol::SensorFrame {
+                    seq,
+                    time_us: 2000 * seq as u64,
+                    ..Default::default()
+                })
+            })
+            .collect()
+    }
+
+    fn sender(fail: bool) -> (Sender, Writes, Arc<LinkCounters>) {
+        let writes = Arc::new(Mutex::new(Vec::new()));
+        let counters = Arc::new(LinkCounters::default());
+        let (enc, _) = super::super::codec::split(super::super::codec::ProtocolKind::Postcard, 0.3);
+        let tx = Wire {
+            writes: writes.clone(),
+            fail,
+        };
+        let s = Sender::new(
+            Box::new(tx),
+            enc,
+            Arc::new(SentFrames::default()),
+            counters.clone(),
+            None,
+        );
+        (s, writes, counters)
+    }
+
+    #[test]
+    fn a_batch_goes_out_in_one_write_and_every_frame_is_recorded() {
+        let (mut s, writes, c) = sender(false);
+        s.send_items(&frames(3));
+        let w = writes.lock().unwrap();
+        assert_eq!(w.len(), 1);
+        // three COBS frames, each ending in its 0 delimiter
+        assert_eq!(w[0].iter().filter(|&&b| b == 0).count(), 3);
+        assert_eq!(c.frames_sent.load(Ordering::Relaxed), 3);
+        assert_eq!(c.bytes_sent.load(Ordering::Relaxed), w[0].len() as u64);
+        assert_eq!(s.sent.seq_of_time(4000), Some(2));
+        assert!(s.sent.sent_ns(1).is_some());
+    }
+
+    #[test]
+    fn a_failed_batch_counts_one_send_error_per_frame() {
+        let (mut s, _, c) = sender(true);
+        s.send_items(&frames(3));
+        s.send_items(&frames(1));
+        assert_eq!(c.frames_sent.load(Ordering::Relaxed), 0);
+        assert_eq!(c.send_errors.load(Ordering::Relaxed), 4);
+    }
 }
