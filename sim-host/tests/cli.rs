@@ -915,3 +915,69 @@ fn synth_errors_name_the_effect_and_the_key() {
     assert_eq!(c, 2, "a missing --truth is a usage error");
     assert!(!d.path("f.csv").exists());
 }
+
+#[test]
+fn diagnose_reads_a_synthetic_log_and_prints_the_documented_json() {
+    let d = Tmp::new("diagnose");
+    let (log, truth) = (d.s("f.csv"), d.s("t.json"));
+    ok(&[
+        "synth",
+        "--vehicle",
+        "elektron-1",
+        "--effect",
+        "drag:scale=1.3",
+        "--seed",
+        "3",
+        "--out",
+        &log,
+        "--truth",
+        &truth,
+    ]);
+    let plots = d.s("plots");
+    let v = json(&[
+        "diagnose",
+        "--log",
+        &log,
+        "--vehicle",
+        "elektron-1",
+        "--json",
+        "--out-dir",
+        &plots,
+    ]);
+    for k in [
+        "launch_time_s",
+        "gaps",
+        "where",
+        "effects",
+        "selected",
+        "shrinkage_pct",
+        "held_out",
+        "indistinguishable",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}: {v}");
+    }
+    assert_eq!(v["selected"][0], "drag", "{}", v["selected"]);
+    assert!(v["effects"][0]["delta_bic"].as_f64().unwrap() > 20.0);
+    assert!(std::path::Path::new(&plots)
+        .join("residuals_ax_mps2.svg")
+        .exists());
+    let csv = std::fs::read_to_string(std::path::Path::new(&plots).join("residuals.csv")).unwrap();
+    assert!(csv.starts_with("channel,t_since_launch_s,phase,residual_before,residual_after"));
+}
+
+#[test]
+fn diagnose_names_the_line_of_a_broken_log() {
+    let d = Tmp::new("diagnose-bad");
+    let log = d.s("bad.csv");
+    std::fs::write(
+        &log,
+        "t_s,ax_mps2,ay_mps2,az_mps2\n0,9.8,0,0\n0.01,abc,0,0\n",
+    )
+    .unwrap();
+    let (code, err) = fails(&["diagnose", "--log", &log]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("bad.csv:3") && err.contains("ax_mps2"),
+        "{err}"
+    );
+}

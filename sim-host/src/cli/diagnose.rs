@@ -128,7 +128,8 @@ fn print_report(d: &Diagnosis) {
             c.phase,
             c.rms_before,
             c.rms_after,
-            c.shrinkage_star_pct.map_or("-".into(), |x| format!("{x:.1}%"))
+            c.shrinkage_star_pct
+                .map_or("-".into(), |x| format!("{x:.1}%"))
         );
     }
 }
@@ -201,10 +202,14 @@ pub fn run_bench_cmd(a: &BenchArgs) -> anyhow::Result<()> {
     );
     pr("both effects of a pair named", &r.pair_both_named);
     pr("false alarms on effect-free flights", &r.false_alarms);
-    pr("parameters within 2 reported sigma", &r.param_within_2_sigma);
+    pr(
+        "parameters within 2 reported sigma",
+        &r.param_within_2_sigma,
+    );
     println!(
         "median |error / sigma| of parameters: {}",
-        r.param_z_median_abs.map_or("-".into(), |z| format!("{z:.2}"))
+        r.param_z_median_abs
+            .map_or("-".into(), |z| format!("{z:.2}"))
     );
     println!(
         "median held-out S*: {}",

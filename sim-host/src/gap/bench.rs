@@ -133,7 +133,8 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
             .map(|e| EffectSpec::parse(e.as_str()))
             .collect::<Result<_, _>>()?;
         let s = synth(&spec)?;
-        let log = FlightLog::parse(&s.csv(), &format!("bench-{i}.csv")).map_err(|e| e.to_string())?;
+        let log =
+            FlightLog::parse(&s.csv(), &format!("bench-{i}.csv")).map_err(|e| e.to_string())?;
         let d = diagnose(&log, &sc, &DiagnoseConfig::default())?;
         let (direct, group) = named_by(&d);
         // A single is named when it is the top-ranked effect or in its group.
@@ -179,9 +180,12 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
     out
 }
 
+/// A planned case: its seed, kind (`single`, `pair`, `none`) and hidden effects.
+pub type Case = (u64, &'static str, Vec<EffectName>);
+
 /// The cases of a run: half single effects (cycling through the applicable effects), a sixth
 /// pairs, the rest effect-free, each with its own seed.
-pub fn plan(cases: usize, seed: u64) -> Result<Vec<(u64, &'static str, Vec<EffectName>)>, String> {
+pub fn plan(cases: usize, seed: u64) -> Result<Vec<Case>, String> {
     let sc = bench_scenario()?;
     let names: Vec<EffectName> = EffectName::ALL
         .into_iter()
@@ -240,7 +244,9 @@ pub fn run_bench(
             });
         }
     });
-    let mut results = results.into_inner().map_err(|_| "a bench thread panicked")?;
+    let mut results = results
+        .into_inner()
+        .map_err(|_| "a bench thread panicked")?;
     results.sort_by_key(|r| r.index);
     Ok(score(cases, seed, results))
 }
@@ -249,13 +255,22 @@ fn score(cases: usize, seed: u64, results: Vec<CaseResult>) -> BenchReport {
     let singles: Vec<&CaseResult> = results.iter().filter(|r| r.kind == "single").collect();
     let pairs: Vec<&CaseResult> = results.iter().filter(|r| r.kind == "pair").collect();
     let nones: Vec<&CaseResult> = results.iter().filter(|r| r.kind == "none").collect();
-    let top1 = singles.iter().filter(|r| r.error.is_none() && !r.named.is_empty()).count();
+    let top1 = singles
+        .iter()
+        .filter(|r| r.error.is_none() && !r.named.is_empty())
+        .count();
     let top1_group = singles
         .iter()
         .filter(|r| r.error.is_none() && !r.named_by_group.is_empty())
         .count();
-    let both = pairs.iter().filter(|r| r.error.is_none() && r.named.len() == 2).count();
-    let alarms = nones.iter().filter(|r| !r.selected.is_empty() || r.error.is_some()).count();
+    let both = pairs
+        .iter()
+        .filter(|r| r.error.is_none() && r.named.len() == 2)
+        .count();
+    let alarms = nones
+        .iter()
+        .filter(|r| !r.selected.is_empty() || r.error.is_some())
+        .count();
     let mut conf: Vec<(String, String, usize)> = Vec::new();
     for r in singles.iter().chain(nones.iter()) {
         let t = r.truth.first().cloned().unwrap_or_else(|| "none".into());
@@ -270,7 +285,10 @@ fn score(cases: usize, seed: u64, results: Vec<CaseResult>) -> BenchReport {
         }
     }
     conf.sort();
-    let mut z: Vec<f64> = results.iter().flat_map(|r| r.z.iter().map(|z| z.abs())).collect();
+    let mut z: Vec<f64> = results
+        .iter()
+        .flat_map(|r| r.z.iter().map(|z| z.abs()))
+        .collect();
     let within = z.iter().filter(|z| **z <= 2.0).count();
     let nz = z.len();
     let mut held: Vec<f64> = results
@@ -335,7 +353,12 @@ mod tests {
             vec![
                 case("single", &["drag"], &["drag"], &["drag"]),
                 case("single", &["wind"], &["drag"], &[]),
-                case("pair", &["drag", "wind"], &["drag", "wind"], &["drag", "wind"]),
+                case(
+                    "pair",
+                    &["drag", "wind"],
+                    &["drag", "wind"],
+                    &["drag", "wind"],
+                ),
                 case("none", &[], &["drag"], &[]),
             ],
         );

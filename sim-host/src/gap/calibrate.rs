@@ -70,36 +70,48 @@ fn set_number(v: &mut toml::Value, path: &str, x: f64) -> Result<(), String> {
     Ok(())
 }
 
-/// Set the calibrated values in the vehicle file's text, keeping its comments, and note the
-/// fit beside each value.
+/// Set the calibrated values in the vehicle file's text, keeping its comments: a header lists
+/// every fit, and a value on its own line also gets its note beside it (TOML has no comments
+/// inside an inline table).
 fn edit_text(text: &str, params: &[CalibratedParam], log_name: &str) -> Result<String, String> {
-    let mut doc: toml_edit::DocumentMut = text
-        .parse()
-        .map_err(|e| format!("vehicle file: {e}"))?;
+    let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e| format!("vehicle file: {e}"))?;
+    let note = |p: &CalibratedParam| {
+        format!(
+            "calibrated to {log_name}: {:.6} +/- {:.2e} (1 sigma), was {}",
+            p.value, p.sigma, p.before
+        )
+    };
     for p in params {
         let keys: Vec<&str> = p.path.split('.').collect();
         let mut item: &mut toml_edit::Item = doc.as_item_mut();
+        let mut inline = false;
         for k in &keys {
+            inline |= item.is_inline_table();
             item = item
                 .get_mut(*k)
                 .ok_or_else(|| format!("{}: key `{k}` not found in the text", p.path))?;
         }
-        let mut v = toml_edit::Value::from(p.value);
-        v.decor_mut().set_suffix(format!(
-            "  # calibrated to {log_name}: {:.6} +/- {:.2e} (1 sigma), was {}",
-            p.value, p.sigma, p.before
-        ));
-        if let Some(slot) = item.as_value_mut() {
-            let prefix = slot.decor().prefix().cloned();
-            *slot = v;
-            if let Some(pre) = prefix {
-                slot.decor_mut().set_prefix(pre);
+        let slot = item
+            .as_value_mut()
+            .ok_or_else(|| format!("{}: not a value", p.path))?;
+        let decor = slot.decor().clone();
+        *slot = toml_edit::Value::from(p.value);
+        if let Some(pre) = decor.prefix() {
+            slot.decor_mut().set_prefix(pre.clone());
+        }
+        if inline {
+            if let Some(suf) = decor.suffix() {
+                slot.decor_mut().set_suffix(suf.clone());
             }
         } else {
-            return Err(format!("{}: not a value", p.path));
+            slot.decor_mut().set_suffix(format!("  # {}", note(p)));
         }
     }
-    Ok(doc.to_string())
+    let header: String = params
+        .iter()
+        .map(|p| format!("# {} {}\n", p.path, note(p)))
+        .collect();
+    Ok(format!("{header}{doc}"))
 }
 
 /// Fit the vehicle parameters at `paths` to the log. `vehicle_text` is the nominal vehicle
@@ -211,10 +223,19 @@ mod tests {
             sigma: 0.004,
         };
         let out = edit_text(text, &[p], "flight.csv").unwrap();
-        assert!(out.contains("# top") && out.contains("# the nozzle"), "{out}");
+        assert!(
+            out.contains("# top") && out.contains("# the nozzle"),
+            "{out}"
+        );
         let v: toml::Value = out.parse().unwrap();
-        assert_eq!(v["propulsion"]["discharge_coefficient"].as_float(), Some(0.91));
-        assert!(out.contains("calibrated to flight.csv: 0.910000 +/- 4.00e-3"), "{out}");
+        assert_eq!(
+            v["propulsion"]["discharge_coefficient"].as_float(),
+            Some(0.91)
+        );
+        assert!(
+            out.contains("calibrated to flight.csv: 0.910000 +/- 4.00e-3"),
+            "{out}"
+        );
     }
 
     #[test]

@@ -47,6 +47,8 @@ pub struct DiagnoseConfig {
     /// An effect must remove at least this fraction of the residual variance left above the
     /// noise floor.
     pub min_gain_frac: f64,
+    /// Streams faster than this are thinned (every n-th sample) for the fit.
+    pub max_rate_hz: f64,
     /// After the first round only this many of its best candidates are refitted.
     pub shortlist: usize,
     /// Model-error floor added in quadrature to each stream's pad noise in the fit weights:
@@ -57,8 +59,9 @@ pub struct DiagnoseConfig {
     pub floor_baro_pa: f64,
     /// IMU samples this close to launch, water-out and the end of thrust are not fitted.
     pub transient_s: f64,
-    /// Flights per candidate fit at most.
-    pub max_evals: usize,
+    /// Levenberg-Marquardt iterations per fit at most (each flies the model once per
+    /// physical parameter plus once).
+    pub max_iterations: usize,
     pub align: AlignConfig,
 }
 
@@ -72,14 +75,15 @@ impl Default for DiagnoseConfig {
             indistinguishable_bic: 10.0,
             indistinguishable_frac: 0.1,
             max_effects: 3,
-            shortlist: 4,
+            shortlist: 3,
+            max_rate_hz: 250.0,
             min_gain_frac: 0.2,
             floor_accel_mps2: 0.05,
             floor_gyro_radps: 0.005,
             floor_mag_ut: 0.2,
             floor_baro_pa: 2.0,
             transient_s: 0.03,
-            max_evals: 120,
+            max_iterations: 12,
             align: AlignConfig::default(),
         }
     }
@@ -135,7 +139,11 @@ impl Subset {
 }
 
 impl Engine<'_> {
-    fn scenario(&self, set: &[(EffectName, Vec<f64>)], nuisance: &[f64]) -> Result<Scenario, String> {
+    fn scenario(
+        &self,
+        set: &[(EffectName, Vec<f64>)],
+        nuisance: &[f64],
+    ) -> Result<Scenario, String> {
         let mut sc = self.base.clone();
         apply_nuisance(nuisance, &mut sc);
         for (e, p) in set {
@@ -175,14 +183,24 @@ impl Engine<'_> {
     /// The magnetometer's and barometer's constant offsets are profiled out (their hard iron
     /// and absolute accuracy are unknown and not effects; only their changes carry
     /// information).
-    fn raw_residuals(&self, sc: &Scenario, tau_s: f64, subset: Subset) -> Option<Vec<(usize, usize, f64)>> {
+    fn raw_residuals(
+        &self,
+        sc: &Scenario,
+        tau_s: f64,
+        subset: Subset,
+    ) -> Option<Vec<(usize, usize, f64)>> {
         let tr = self.truths(sc).ok()?;
         let e = suite_errors(sc);
         let mut out = Vec::with_capacity(self.samples.len() * 3);
         // Weighted sums per (stream, channel) for the offsets.
         let mut sum = [[0.0f64; 3]; 4];
         let mut wsum = [[0.0f64; 3]; 4];
-        for (i, s) in self.samples.iter().enumerate().filter(|(_, s)| subset.has(s)) {
+        for (i, s) in self
+            .samples
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| subset.has(s))
+        {
             let p = tr.reading(s.stream, &e, s.t_s - tau_s - sc.time_offset_s);
             for k in 0..s.stream.channels().len() {
                 if s.w[k] > 0.0 {
@@ -249,7 +267,7 @@ impl Engine<'_> {
         let k = params.len();
         params.push(Param::new("launch_shift_s", 0.0, 0.02, -0.2, 0.2));
         let f = |p: &[f64]| self.residuals_of(&make(&p[..k])?, p[k], subset, false);
-        fit(&f, &params, inflation, self.cfg.max_evals)
+        fit(&f, &params, inflation, self.cfg.max_iterations)
     }
 
     /// Fit the parameters of `effects` (all free, starting at `start` when given, else at
@@ -298,8 +316,12 @@ impl Engine<'_> {
         let tau = r.params[k + NUISANCE];
         // Honest uncertainties: inflated by the misfit per sample and by the residuals'
         // correlation (n / n_eff).
-        let r_fit = self
-            .residuals_of(&make(&r.params[..k + NUISANCE])?, r.params[k + NUISANCE], subset, false)?;
+        let r_fit = self.residuals_of(
+            &make(&r.params[..k + NUISANCE])?,
+            r.params[k + NUISANCE],
+            subset,
+            false,
+        )?;
         let misfit = (r.chi2_data / r_fit.len().max(1) as f64).max(1.0);
         let infl = (misfit / effective_fraction(&r_fit)).sqrt();
         let sigma: Vec<Vec<f64>> = split(&r.sigma[..k])
@@ -350,21 +372,51 @@ const NUISANCE: usize = 15;
 fn nuisance_params() -> Vec<Param> {
     let mut v = Vec::new();
     for a in ["x", "y", "z"] {
-        v.push(Param::new(&format!("cal_bias_{a}_mps2"), 0.0, 0.02, -0.06, 0.06));
+        v.push(Param::new(
+            &format!("cal_bias_{a}_mps2"),
+            0.0,
+            0.02,
+            -0.06,
+            0.06,
+        ));
     }
     for a in ["x", "y", "z"] {
-        v.push(Param::new(&format!("cal_scale_{a}"), 0.0, 0.002, -0.006, 0.006));
+        v.push(Param::new(
+            &format!("cal_scale_{a}"),
+            0.0,
+            0.002,
+            -0.006,
+            0.006,
+        ));
     }
     for a in ["x", "y", "z"] {
         let m = 0.1f64.to_radians();
-        v.push(Param::new(&format!("cal_misalignment_{a}_rad"), 0.0, m, -3.0 * m, 3.0 * m));
+        v.push(Param::new(
+            &format!("cal_misalignment_{a}_rad"),
+            0.0,
+            m,
+            -3.0 * m,
+            3.0 * m,
+        ));
     }
     let gb = 0.1f64.to_radians();
     for a in ["x", "y", "z"] {
-        v.push(Param::new(&format!("cal_gyro_bias_{a}_radps"), 0.0, gb, -3.0 * gb, 3.0 * gb));
+        v.push(Param::new(
+            &format!("cal_gyro_bias_{a}_radps"),
+            0.0,
+            gb,
+            -3.0 * gb,
+            3.0 * gb,
+        ));
     }
     for a in ["x", "y", "z"] {
-        v.push(Param::new(&format!("cal_gyro_scale_{a}"), 0.0, 0.005, -0.015, 0.015));
+        v.push(Param::new(
+            &format!("cal_gyro_scale_{a}"),
+            0.0,
+            0.005,
+            -0.015,
+            0.015,
+        ));
     }
     v
 }
@@ -374,8 +426,8 @@ fn apply_nuisance(n: &[f64], sc: &mut Scenario) {
         return;
     }
     let a = &mut sc.sensors.accel;
-    for k in 0..3 {
-        a.bias[k] += n[k];
+    for (b, d) in a.bias.iter_mut().zip(&n[0..3]) {
+        *b += d;
     }
     let g = a.scale();
     a.scale_factor_ppm = None;
@@ -386,12 +438,16 @@ fn apply_nuisance(n: &[f64], sc: &mut Scenario) {
     a.misalignment_rad = None;
     a.misalignment_matrix = Some(std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])));
     let g = &mut sc.sensors.gyro;
-    for k in 0..3 {
-        g.bias[k] += n[9 + k];
+    for (b, d) in g.bias.iter_mut().zip(&n[9..12]) {
+        *b += d;
     }
     let s = g.scale();
     g.scale_factor_ppm = None;
-    g.scale_factor = Some([s.x * (1.0 + n[12]), s.y * (1.0 + n[13]), s.z * (1.0 + n[14])]);
+    g.scale_factor = Some([
+        s.x * (1.0 + n[12]),
+        s.y * (1.0 + n[13]),
+        s.z * (1.0 + n[14]),
+    ]);
 }
 
 /// A fitted set of effects.
@@ -679,13 +735,9 @@ pub fn diagnose_with_series(
     let nom = eng
         .fit_set(&[], None, Subset::All)
         .ok_or("the nominal model cannot be flown")?;
-    let r_nom = eng
-        .residuals(&nom, Subset::All, false)
-        .unwrap_or_default();
+    let r_nom = eng.residuals(&nom, Subset::All, false).unwrap_or_default();
     let f_eff = effective_fraction(&r_nom);
-    let noise_nom = eng
-        .residuals(&nom, Subset::All, true)
-        .unwrap_or_default();
+    let noise_nom = eng.residuals(&nom, Subset::All, true).unwrap_or_default();
     let rms_nom = rms(&noise_nom);
 
     // Round 1: every candidate alone.
@@ -735,7 +787,10 @@ pub fn diagnose_with_series(
         let f_eff = if selected.is_empty() {
             f_eff
         } else {
-            effective_fraction(&eng.residuals(&current, Subset::All, false).unwrap_or_default())
+            effective_fraction(
+                &eng.residuals(&current, Subset::All, false)
+                    .unwrap_or_default(),
+            )
         };
         let mut cands: Vec<(FittedSet, f64)> = Vec::new();
         for e in EffectName::ALL {
@@ -761,7 +816,13 @@ pub fn diagnose_with_series(
             }
         }
         // Only effects of a material size compete.
+        // (Replacing the thesis' simplified thrust is itself material.)
+        let switches = matches!(
+            nominal.vehicle.propulsion,
+            crate::model::propulsion::PropulsionConfig::WaterThesis(_)
+        );
         cands.retain(|(fs, _)| match (fs.effects.last(), fs.sigma.last()) {
+            (Some((EffectName::ThrustCurve, _)), _) if switches => true,
             (Some((e, v)), Some(s)) => magnitude(*e, v, s) >= materiality(*e),
             _ => false,
         });
@@ -929,7 +990,14 @@ fn collect_samples(
             .iter()
             .map(|c| al.noise_rms(*c).unwrap_or(floor).max(1e-9))
             .collect();
-        for i in 0..s.len() {
+        let span = s.t_s.last().zip(s.t_s.first()).map_or(0.0, |(b, a)| b - a);
+        let rate = if span > 0.0 {
+            (s.len() - 1) as f64 / span
+        } else {
+            0.0
+        };
+        let every = ((rate / cfg.max_rate_hz).ceil() as usize).max(1);
+        for i in (0..s.len()).step_by(every) {
             let t = al.since_launch_s(s.t_s[i]);
             if t < -cfg.fit_before_launch_s || t > t_end_s || al.in_gap(s.stream, s.t_s[i]) {
                 continue;
@@ -1073,7 +1141,13 @@ fn where_table(
         (t >= -eng.cfg.fit_before_launch_s && t <= eng.t_end_s)
             .then(|| tr.reading(c.stream(), &e, t - shift)[c.index_in_stream()])
     };
-    let an = residuals::analyse(log, al, phases, predict, &residuals::ResidualConfig::default());
+    let an = residuals::analyse(
+        log,
+        al,
+        phases,
+        predict,
+        &residuals::ResidualConfig::default(),
+    );
     an.windows
         .into_iter()
         .map(|w| WhereOut {
@@ -1093,14 +1167,18 @@ mod tests {
 
     #[test]
     fn effective_fraction_of_white_and_correlated_series() {
-        let white: Vec<f64> = (0..1000).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let white: Vec<f64> = (0..1000)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         assert_eq!(effective_fraction(&white), 1.0);
         // AR(1) with rho = 0.9 built deterministically: n_eff / n ~ 0.1 / 1.9.
         let mut x = 0.0f64;
         let mut s = 12345u64;
         let v: Vec<f64> = (0..20000)
             .map(|_| {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let u = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
                 x = 0.9 * x + u;
                 x
@@ -1108,62 +1186,5 @@ mod tests {
             .collect();
         let f = effective_fraction(&v);
         assert!((f - 0.1 / 1.9).abs() < 0.01, "{f}");
-    }
-}
-
-#[cfg(test)]
-mod probe {
-    use super::*;
-    use crate::gap::effects::EffectSpec;
-    use crate::gap::synth::{synth, SynthSpec};
-
-    fn run(effects: &[&str], seed: u64) {
-        let mut sc = Scenario::load("elektron-1", None, None).unwrap();
-        if std::env::var("TILT").is_ok() {
-            sc.site.rail_elevation_deg = 85.0;
-        }
-        let mut spec = SynthSpec::new(sc.clone(), "elektron-1", "default", seed);
-        spec.effects = effects.iter().map(|e| EffectSpec::parse(e).unwrap()).collect();
-        spec.sensor_errors = std::env::var("NOERR").is_err();
-        let t0 = std::time::Instant::now();
-        let s = synth(&spec).unwrap();
-        let t1 = t0.elapsed();
-        let log = FlightLog::parse(&s.csv(), "synth.csv").unwrap();
-        let t0 = std::time::Instant::now();
-        let tr = fly_truths(sc.build_vehicle().unwrap(), &sc.site, &sc.sensors, 250.0, 7.0).unwrap();
-        eprintln!(" one fit flight: {:?} ({} steps)", t0.elapsed(), tr.imu.len());
-        let t0 = std::time::Instant::now();
-        let mut cfg = DiagnoseConfig::default();
-        if let Some(r) = std::env::var("RATE").ok().and_then(|s| s.parse().ok()) {
-            cfg.fit_rate_hz = r;
-        }
-        let d = diagnose(&log, &sc, &cfg).unwrap();
-        eprintln!(
-            "{effects:?}: synth {t1:?}, diagnose {:?}, flights {}\n truth {:?}",
-            t0.elapsed(),
-            d.flights,
-            s.truth.effects
-        );
-        eprintln!(" sensor errors {:?}", s.truth.sensor_errors);
-        eprintln!(" nominal rms {:.4}", d.rms_noise_nominal);
-        eprintln!(" selected {:?} groups {:?} S* {:?} held {:?}", d.selected, d.indistinguishable, d.shrinkage_pct, d.held_out.iter().map(|h| h.shrinkage_pct).collect::<Vec<_>>());
-        for st in &d.steps {
-            eprintln!("  step {} rms {:.4} dBIC {:.1} {:?}", st.added, st.rms_noise, st.delta_bic, st.params.iter().map(|p| (p.name.clone(), p.value, p.sigma)).collect::<Vec<_>>());
-        }
-        for c in d.channels.iter().filter(|_| std::env::var("CH").is_ok()) {
-            eprintln!("   {:8} {:9} n {:5} noise {:?} before {:.4} after {:.4} S* {:?}", c.channel, c.phase, c.n, c.noise_rms.map(|x| (x * 1e4).round() / 1e4), c.rms_before, c.rms_after, c.shrinkage_star_pct.map(|x| x.round()));
-        }
-        for e in &d.effects {
-            eprintln!("   {:22} dBIC {:10.1} S* {:?} {:?}", e.name, e.delta_bic, e.shrinkage_pct.map(|x| x.round()), e.params.iter().map(|p| (p.name.clone(), p.value, p.sigma)).collect::<Vec<_>>());
-        }
-    }
-
-    #[test]
-    #[ignore]
-    fn probe_diagnosis() {
-        let which = std::env::var("PROBE").unwrap_or_else(|_| "drag".into());
-        let effects: Vec<&str> = which.split('+').filter(|s| !s.is_empty() && *s != "none").collect();
-        let seed: u64 = std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
-        run(&effects, seed);
     }
 }

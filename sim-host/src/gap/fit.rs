@@ -62,6 +62,9 @@ struct Problem<'a> {
     /// Residuals at `x` (data then prior rows), if computed.
     cache: RefCell<Option<(DVector<f64>, DVector<f64>)>>,
     evals: RefCell<usize>,
+    /// The best point evaluated (sum of squares, scaled parameters): where a failed search
+    /// (the model could not be flown somewhere) is left.
+    best: RefCell<Option<(f64, DVector<f64>)>>,
 }
 
 impl Problem<'_> {
@@ -85,6 +88,11 @@ impl Problem<'_> {
         out.rows_mut(0, self.n_data).copy_from_slice(&r);
         for (i, (pp, xi)) in self.params.iter().zip(p.iter()).enumerate() {
             out[self.n_data + i] = (xi - pp.prior_mean) / pp.prior_sigma;
+        }
+        let ss = out.norm_squared();
+        let mut b = self.best.borrow_mut();
+        if b.as_ref().is_none_or(|(s0, _)| ss < *s0) {
+            *b = Some((ss, x.clone()));
         }
         Some(out)
     }
@@ -145,13 +153,14 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 
 /// Fit `params` to minimise the squared residuals `f(p)` (already divided by their noise)
 /// plus the priors. `inflation` multiplies the covariance (e.g. the residuals' correlation
-/// length in samples, and the misfit per degree of freedom). Returns `None` when the model
+/// length in samples, and the misfit per degree of freedom). `max_iterations` bounds the
+/// evaluations at `max_iterations (k + 1)` (MINPACK's patience). Returns `None` when the model
 /// cannot be evaluated at the prior mean.
 pub fn fit(
     f: &dyn Fn(&[f64]) -> Option<Vec<f64>>,
     params: &[Param],
     inflation: f64,
-    max_evals: usize,
+    max_iterations: usize,
 ) -> Option<Fit> {
     let start: Vec<f64> = params.iter().map(|p| p.prior_mean).collect();
     let n_data = f(&start)?.len();
@@ -162,12 +171,19 @@ pub fn fit(
         n_data,
         cache: RefCell::new(None),
         evals: RefCell::new(1),
+        best: RefCell::new(None),
     };
     let (problem, report) = LevenbergMarquardt::new()
-        .with_patience(max_evals.max(1) / (params.len() + 1).max(1))
+        .with_patience(max_iterations.max(1))
         .with_ftol(1e-6)
         .with_xtol(1e-6)
         .minimize(problem);
+    let mut problem = problem;
+    let converged = report.termination.was_successful();
+    if problem.cached().is_none() {
+        let best = problem.best.borrow().as_ref().map(|b| b.1.clone());
+        problem.set_params(&best?);
+    }
     let r = problem.cached()?;
     let chi2_data = r.rows(0, n_data).norm_squared();
     let chi2_prior = r.rows(n_data, params.len()).norm_squared();
@@ -196,7 +212,7 @@ pub fn fit(
         chi2_data,
         chi2_prior,
         evals,
-        converged: report.termination.was_successful(),
+        converged,
         correlation,
     })
 }
@@ -224,7 +240,14 @@ mod tests {
         // unit-noise residuals over 101 points at t in [0, 1] is the textbook one.
         let t: Vec<f64> = (0..=100).map(|i| i as f64 / 100.0).collect();
         let y: Vec<f64> = t.iter().map(|t| 2.0 - 3.0 * t).collect();
-        let f = |p: &[f64]| Some(t.iter().zip(&y).map(|(t, y)| y - (p[0] + p[1] * t)).collect());
+        let f = |p: &[f64]| {
+            Some(
+                t.iter()
+                    .zip(&y)
+                    .map(|(t, y)| y - (p[0] + p[1] * t))
+                    .collect(),
+            )
+        };
         let params = [
             Param::new("a", 0.0, 100.0, -1e3, 1e3),
             Param::new("b", 0.0, 100.0, -1e3, 1e3),
@@ -265,7 +288,10 @@ mod tests {
         // statsmodels `proportion_confint(45, 50, method="wilson")` values 0.7864, 0.9565).
         let (p, lo, hi) = wilson_95(45, 50);
         assert!((p - 0.9).abs() < 1e-12);
-        assert!((lo - 0.7864).abs() < 1e-3 && (hi - 0.9565).abs() < 1e-3, "{lo} {hi}");
+        assert!(
+            (lo - 0.7864).abs() < 1e-3 && (hi - 0.9565).abs() < 1e-3,
+            "{lo} {hi}"
+        );
         assert_eq!(wilson_95(0, 0), (0.0, 0.0, 1.0));
     }
 }

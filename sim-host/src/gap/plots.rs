@@ -39,8 +39,7 @@ pub fn write_residual_plots(
     };
     for s in series.iter().filter(|s| !s.rows.is_empty()) {
         let path = dir.join(format!("residuals_{}.svg", s.channel.name()));
-        plot_one(&path, s, phases, &after_label)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        plot_one(&path, s, phases, &after_label).map_err(|e| format!("{}: {e}", path.display()))?;
         files.push(path.display().to_string());
     }
     Ok(files)
@@ -55,7 +54,9 @@ fn plot_one(
     let (t0, t1) = s
         .rows
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.0), b.max(r.0)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(r.0), b.max(r.0))
+        });
     let ymax = s
         .rows
         .iter()

@@ -117,14 +117,19 @@ impl SuiteErrors {
             gyro: AxisErrors::from_config(&c.gyro),
             mag: AxisErrors::from_config(&c.mag),
             baro_bias_pa: c.baro.bias,
-            baro_gain: c.baro.scale_factor.unwrap_or(1.0 + c.baro.scale_factor_ppm.unwrap_or(0.0) * 1e-6),
+            baro_gain: c
+                .baro
+                .scale_factor
+                .unwrap_or(1.0 + c.baro.scale_factor_ppm.unwrap_or(0.0) * 1e-6),
             baro_latency_s: c.baro.latency_s,
         }
     }
 }
 
-/// RK4 sub-steps per fitting step on the rail and under thrust.
+/// RK4 sub-steps per fitting step on the rail, in the water phase and in the air pulse's
+/// first blast (its long weak tail is smooth).
 const POWERED_SUBSTEPS: usize = 8;
+const AIR_BLAST_S: f64 = 0.2;
 
 /// Fly `vehicle` from `site` with the fins neutral, RK4 at `rate_hz`, for `t_end_s` seconds
 /// since launch or to impact, and keep the IMU truth of every step.
@@ -162,13 +167,19 @@ pub fn fly_truths(
     let cmd = Commands::default();
     let mut n = 0usize;
     while imu.len() < n_max && !flight.finished() {
-        // Under thrust (and on the rail), finer sub-steps: the water and air phases are
-        // violent, and on an inclined rail the speed they leave sets the whole pitch-over.
+        // Under strong thrust (and on the rail), finer sub-steps: the water phase and the air
+        // blast are violent, and on an inclined rail the speed they leave sets the pitch-over.
+        use crate::model::propulsion::Phase;
+        let air_s = match (
+            flight.loads.phase,
+            flight.event_time(EventKind::WaterExhausted),
+        ) {
+            (Some(Phase::AirPulse), Some(t)) => flight.t_s - t,
+            _ => 0.0,
+        };
         let powered = flight.mode == crate::model::dynamics::Mode::Rail
-            || matches!(
-                flight.loads.phase,
-                Some(crate::model::propulsion::Phase::WaterPhase | crate::model::propulsion::Phase::AirPulse)
-            );
+            || flight.loads.phase == Some(Phase::WaterPhase)
+            || (flight.loads.phase == Some(Phase::AirPulse) && air_s < AIR_BLAST_S);
         if powered {
             for _ in 0..POWERED_SUBSTEPS {
                 flight.step_rk4(h_s / POWERED_SUBSTEPS as f64, &cmd);
@@ -239,9 +250,9 @@ impl Truths {
     /// The noise-free reading of a stream at `t_s` since launch (pressure in `x`).
     pub fn reading(&self, stream: Stream, e: &SuiteErrors, t_s: f64) -> Vector3<f64> {
         match stream {
-            Stream::Accel => e.accel.apply(
-                &self.lerp(t_s - e.accel.latency_s, |i| Vector3::from(i.accel_mps2)),
-            ),
+            Stream::Accel => e
+                .accel
+                .apply(&self.lerp(t_s - e.accel.latency_s, |i| Vector3::from(i.accel_mps2))),
             Stream::Gyro => e
                 .gyro
                 .apply(&self.lerp(t_s - e.gyro.latency_s, |i| Vector3::from(i.gyro_radps))),
