@@ -7,7 +7,7 @@
 //! from the effect's synthetic range (a magnitude a user would meet) by [`EffectSpec::resolve`].
 use crate::model::propulsion::{PropulsionConfig, WaterRocketConfig};
 use crate::model::sim::SiteConfig;
-use crate::model::vehicle::{preset_text, Vehicle, VehicleConfig, PRESET_FILES};
+use crate::model::vehicle::{preset_text, read_vehicle_file, Vehicle, VehicleConfig};
 use crate::model::wind::{TurbulenceConfig, WindConfig};
 use crate::sensors::SensorsConfig;
 use rand::Rng;
@@ -85,18 +85,8 @@ impl Scenario {
 
     /// The checked vehicle of the scenario.
     pub fn build_vehicle(&self) -> Result<Vehicle, String> {
-        let dir = self.vehicle_dir.clone();
-        let mut read = |name: &str| -> Result<String, String> {
-            match &dir {
-                Some(d) => std::fs::read_to_string(d.join(name))
-                    .map_err(|e| format!("cannot read {}: {e}", d.join(name).display())),
-                None => PRESET_FILES
-                    .iter()
-                    .find(|(n, _)| *n == name)
-                    .map(|(_, t)| t.to_string())
-                    .ok_or_else(|| format!("no embedded file {name}")),
-            }
-        };
+        let dir = self.vehicle_dir.as_deref();
+        let mut read = |name: &str| read_vehicle_file(dir, name);
         Vehicle::from_config(&self.vehicle, &mut read).map_err(|(section, reason)| {
             format!("vehicle {}: {section}: {reason}", self.vehicle.name)
         })

@@ -142,24 +142,13 @@ fn drag_scale_multiplies_the_axial_force_only() {
     assert_eq!(e.key, "aero.drag_scale", "{e}");
 }
 
-fn flight_summary(v: Vehicle, site: &SiteConfig) -> Flight {
-    let model = site.model(v).unwrap();
-    let f = Flight::on_rail(model, site);
-    let opts = FlyOptions {
-        integrator: Integrator::Rk4 { rate_hz: 1000.0 },
-        until: Until::Impact,
-        output_interval_s: 1.0,
-        max_time_s: 60.0,
-    };
-    fly(f, &opts, &mut |_| Commands::default(), &mut |_| {})
-}
-
-fn flight_until_apogee(site: &SiteConfig) -> Flight {
+/// elektron-1 flown at 1 kHz from the site's rail to apogee or impact.
+fn flight_to(until: Until, site: &SiteConfig) -> Flight {
     let model = site.model(elektron("", "")).unwrap();
     let f = Flight::on_rail(model, site);
     let opts = FlyOptions {
         integrator: Integrator::Rk4 { rate_hz: 1000.0 },
-        until: Until::Apogee,
+        until,
         output_interval_s: 1.0,
         max_time_s: 60.0,
     };
@@ -176,9 +165,9 @@ fn turbulence_is_seeded_and_moves_the_rocket() {
         }),
         ..SiteConfig::default()
     };
-    let a = flight_summary(elektron("", ""), &gusty(1));
-    let b = flight_summary(elektron("", ""), &gusty(1));
-    let c = flight_summary(elektron("", ""), &gusty(2));
+    let a = flight_to(Until::Impact, &gusty(1));
+    let b = flight_to(Until::Impact, &gusty(1));
+    let c = flight_to(Until::Impact, &gusty(2));
     assert_eq!(a.x, b.x);
     assert_ne!(a.x, c.x);
     // Still air flies straight up; gusts push it off the vertical by apogee.
@@ -189,9 +178,9 @@ fn turbulence_is_seeded_and_moves_the_rocket() {
         (d - up * up.dot(&d)).norm()
     };
     let (calm, a, c) = (
-        flight_until_apogee(&SiteConfig::default()),
-        flight_until_apogee(&gusty(1)),
-        flight_until_apogee(&gusty(2)),
+        flight_to(Until::Apogee, &SiteConfig::default()),
+        flight_to(Until::Apogee, &gusty(1)),
+        flight_to(Until::Apogee, &gusty(2)),
     );
     eprintln!(
         "drift at apogee: calm {} gusty {} {}",
@@ -223,8 +212,8 @@ fn rail_friction_slows_the_rocket_on_an_inclined_rail() {
         rail_friction_coefficient: mu,
         ..SiteConfig::default()
     };
-    let free = flight_summary(elektron("", ""), &site(0.0));
-    let rough = flight_summary(elektron("", ""), &site(0.3));
+    let free = flight_to(Until::Impact, &site(0.0));
+    let rough = flight_to(Until::Impact, &site(0.3));
     let exit = |f: &Flight| f.event_time(EventKind::RailExit).unwrap();
     // The normal load is g cos(60 deg) = 4.9 m/s^2: friction 0.3 takes 1.5 m/s^2 of the
     // ~15 m/s^2 along the rail: the exit comes later and slower.

@@ -232,6 +232,20 @@ pub(crate) fn toml_error(text: &str, e: &toml::de::Error) -> (String, String) {
     (parts.join("."), format!("line {line_no}: {msg}"))
 }
 
+/// Read a file a vehicle file names: relative to `base_dir`, or from the embedded preset
+/// data when `base_dir` is `None`.
+pub fn read_vehicle_file(base_dir: Option<&Path>, name: &str) -> Result<String, String> {
+    match base_dir {
+        Some(dir) => std::fs::read_to_string(dir.join(name))
+            .map_err(|e| format!("cannot read {}: {e}", dir.join(name).display())),
+        None => PRESET_FILES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, t)| t.to_string())
+            .ok_or_else(|| format!("no embedded file {name}")),
+    }
+}
+
 fn split_key(reason: &str) -> (String, String) {
     // Sub-model errors are "key: reason"; keep the key separate for the message.
     match reason.split_once(": ") {
@@ -283,17 +297,7 @@ impl Vehicle {
                 reason,
             }
         })?;
-        let mut read = |name: &str| -> Result<String, String> {
-            match &base_dir {
-                Some(dir) => std::fs::read_to_string(dir.join(name))
-                    .map_err(|e| format!("cannot read {}: {e}", dir.join(name).display())),
-                None => PRESET_FILES
-                    .iter()
-                    .find(|(n, _)| *n == name)
-                    .map(|(_, t)| t.to_string())
-                    .ok_or_else(|| format!("no embedded file {name}")),
-            }
-        };
+        let mut read = |name: &str| read_vehicle_file(base_dir.as_deref(), name);
         Self::from_config(&cfg, &mut read).map_err(|(section, reason)| {
             let (k, r) = split_key(&reason);
             ConfigError {
