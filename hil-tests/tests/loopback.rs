@@ -13,15 +13,23 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Every frame answered once, nothing lost or corrupt, in either direction.
 fn assert_all_answered(r: &HostRun, b: &Summary, what: &str) {
-    // First, as it explains the rest: a board that fails safe in lockstep went more than
-    // 100 ms without a frame, i.e. the host was waiting for an answer it had lost, and then
-    // took the board's failsafe command (fins zero) for it.
-    assert_eq!(
-        b.failsafes, 0,
-        "{what}: the board failed safe {} times: the host lost answers and waited; {b}",
-        b.failsafes
-    );
+    // First, as it explains the rest: a board that fails safe during a lockstep flight went
+    // more than 100 ms without a frame, i.e. the host was waiting for an answer it had lost;
+    // the board's failsafe command then reaches the host as a stale answer. One failsafe
+    // after the last frame is the documented end of every run (the frames stop; the test's
+    // teardown can take longer than 100 ms on a loaded machine): the host never reads that
+    // command, so it shows as one board command more than frames and no stale answer.
     let frames = r.n("frames");
+    let trailing = b.failsafes == 1
+        && b.commands == frames + 1
+        && r.n("stale_commands") == 0
+        && r.n("commands_received") == frames;
+    assert!(
+        b.failsafes == 0 || trailing,
+        "{what}: the board failed safe {} times during the flight: the host lost answers and waited; {b}; {}",
+        b.failsafes,
+        r.summary
+    );
     assert!(frames > 0, "{what}: no frames");
     assert_eq!(r.n("frames_sent"), frames, "{what}: {}", r.summary);
     assert_eq!(r.n("commands_received"), frames, "{what}: {}", r.summary);
@@ -36,7 +44,7 @@ fn assert_all_answered(r: &HostRun, b: &Summary, what: &str) {
     // The board saw every frame and rejected none.
     assert_eq!(u64::from(b.frames), frames, "{what}: {b}");
     assert_eq!(b.rejected, 0, "{what}: {b}");
-    assert_eq!(b.commands, frames, "{what}: {b}");
+    assert_eq!(b.commands, frames + u64::from(b.failsafes), "{what}: {b}");
 }
 
 fn event(r: &HostRun, name: &str) -> Option<f64> {
