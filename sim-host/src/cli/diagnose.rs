@@ -10,8 +10,9 @@ use crate::sensors::SensorsConfig;
 use anyhow::Context;
 use std::path::Path;
 
+/// The log and the nominal it is compared with (shared by `diagnose` and `calibrate`).
 #[derive(clap::Args, Debug, Clone)]
-pub struct Args {
+pub struct LogArgs {
     /// The recorded flight (docs/flight-log.md), or a `sim-host run --out` RUN.csv.
     #[arg(long)]
     pub log: String,
@@ -24,6 +25,26 @@ pub struct Args {
     /// Sensor error models (TOML); default: the vehicle's `[sensors]`, else built-in.
     #[arg(long)]
     pub sensors: Option<String>,
+}
+
+impl LogArgs {
+    /// Read the log and build its nominal scenario.
+    fn load(&self) -> anyhow::Result<(FlightLog, Scenario)> {
+        let log = FlightLog::read(Path::new(&self.log)).map_err(anyhow::Error::msg)?;
+        let sc = nominal(
+            &self.vehicle,
+            self.site.as_deref(),
+            self.sensors.as_deref(),
+            &log,
+        )?;
+        Ok((log, sc))
+    }
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    #[command(flatten)]
+    pub input: LogArgs,
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,
@@ -135,8 +156,7 @@ fn print_report(d: &Diagnosis) {
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
-    let log = FlightLog::read(Path::new(&a.log)).map_err(anyhow::Error::msg)?;
-    let sc = nominal(&a.vehicle, a.site.as_deref(), a.sensors.as_deref(), &log)?;
+    let (log, sc) = a.input.load()?;
     let (d, series, phases) =
         diagnose_with_series(&log, &sc, &DiagnoseConfig::default()).map_err(anyhow::Error::msg)?;
     if let Some(dir) = &a.out_dir {
@@ -229,14 +249,8 @@ pub fn run_bench_cmd(a: &BenchArgs) -> anyhow::Result<()> {
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct CalibrateArgs {
-    #[arg(long)]
-    pub log: String,
-    #[arg(long, default_value = "elektron-1")]
-    pub vehicle: String,
-    #[arg(long)]
-    pub site: Option<String>,
-    #[arg(long)]
-    pub sensors: Option<String>,
+    #[command(flatten)]
+    pub input: LogArgs,
     /// Vehicle-file keys to fit, comma separated, e.g.
     /// `propulsion.discharge_coefficient,aero.drag.ca0`.
     #[arg(long, value_delimiter = ',')]
@@ -249,12 +263,13 @@ pub struct CalibrateArgs {
 }
 
 pub fn run_calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
-    let log = FlightLog::read(Path::new(&a.log)).map_err(anyhow::Error::msg)?;
-    let sc = nominal(&a.vehicle, a.site.as_deref(), a.sensors.as_deref(), &log)?;
-    let text = match crate::model::vehicle::preset_text(&a.vehicle) {
+    let (log, sc) = a.input.load()?;
+    let vehicle = &a.input.vehicle;
+    let text = match crate::model::vehicle::preset_text(vehicle) {
         Some(t) => t.to_string(),
-        None => std::fs::read_to_string(&a.vehicle)
-            .with_context(|| format!("cannot read {}", a.vehicle))?,
+        None => {
+            std::fs::read_to_string(vehicle).with_context(|| format!("cannot read {vehicle}"))?
+        }
     };
     let c = calibrate(&log, &sc, &text, &a.params, &DiagnoseConfig::default())
         .map_err(anyhow::Error::msg)?;

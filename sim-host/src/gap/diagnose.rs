@@ -432,11 +432,8 @@ fn apply_nuisance(n: &[f64], sc: &mut Scenario) {
     let g = a.scale();
     a.scale_factor_ppm = None;
     a.scale_factor = Some([g.x * (1.0 + n[3]), g.y * (1.0 + n[4]), g.z * (1.0 + n[5])]);
-    let c = a.misalignment();
     let r = nalgebra::Rotation3::new(nalgebra::Vector3::new(n[6], n[7], n[8]));
-    let m = r.matrix().transpose() * c;
-    a.misalignment_rad = None;
-    a.misalignment_matrix = Some(std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])));
+    a.turn(&r.matrix().transpose());
     let g = &mut sc.sensors.gyro;
     for (b, d) in g.bias.iter_mut().zip(&n[9..12]) {
         *b += d;

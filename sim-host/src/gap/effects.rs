@@ -670,25 +670,9 @@ impl EffectName {
                 let rot = nalgebra::Rotation3::new(nalgebra::Vector3::from(theta));
                 // C = R(theta)^T after any existing C (sensors/config.rs).
                 let c = rot.matrix().transpose();
-                macro_rules! turn {
-                    ($cfg:expr) => {{
-                        let cfg = &mut $cfg;
-                        let c0 = match (cfg.misalignment_rad, cfg.misalignment_matrix) {
-                            (_, Some(m)) => nalgebra::Matrix3::from_fn(|i, j| m[i][j]),
-                            (Some(r), None) => nalgebra::Rotation3::new(nalgebra::Vector3::from(r))
-                                .matrix()
-                                .transpose(),
-                            (None, None) => nalgebra::Matrix3::identity(),
-                        };
-                        let m = c * c0;
-                        cfg.misalignment_rad = None;
-                        cfg.misalignment_matrix =
-                            Some(std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])));
-                    }};
-                }
-                turn!(s.sensors.accel);
-                turn!(s.sensors.gyro);
-                turn!(s.sensors.mag);
+                s.sensors.accel.turn(&c);
+                s.sensors.gyro.turn(&c);
+                s.sensors.mag.turn(&c);
             }
             EffectName::TimeOffset => {
                 if params[0] < 0.0 {

@@ -245,6 +245,15 @@ impl<K: SensorKind> VectorSensorConfig<K> {
         }
     }
 
+    /// Turn the sensor further by `c` (body-to-sensor): the misalignment becomes `c C`, kept as
+    /// a full matrix.
+    pub fn turn(&mut self, c: &Matrix3<f64>) {
+        let m = c * self.misalignment();
+        self.misalignment_rad = None;
+        self.misalignment_matrix =
+            Some(std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])));
+    }
+
     /// The per-axis gains `1 + s`.
     pub fn scale(&self) -> Vector3<f64> {
         match (self.scale_factor_ppm, self.scale_factor) {
