@@ -103,6 +103,27 @@ fn bench_step(c: &mut Criterion) {
             let mut f = |t: f64, x: &_| model.derivative(t, x, Mode::Free, &u).0;
             b.iter(|| rk4_step(&mut f, black_box(t0), black_box(&x0), black_box(H_S)))
         });
+        g.bench_function("rk4_step_as_flown", |b| {
+            // The RK4 step as `Flight::step_rk4` takes it: the first stage with the loads
+            // (kept), the three inner ones by `stage_derivative` (the same state derivative
+            // without latitude, longitude, alpha and beta). The state it returns is the
+            // `rk4_step` group's, bit for bit.
+            b.iter(|| {
+                let mut first = None;
+                let mut f = |t: f64, x: &_| {
+                    if first.is_none() {
+                        let (d, l) = model.derivative(t, x, Mode::Free, &u);
+                        first = Some(l);
+                        d
+                    } else {
+                        model.stage_derivative(t, x, Mode::Free, &u)
+                    }
+                };
+                let x1 = rk4_step(&mut f, black_box(t0), black_box(&x0), black_box(H_S));
+                black_box(first);
+                x1
+            })
+        });
         g.bench_function("flight_step_rk4", |b| {
             // Step the same flight from the same state each time: restore the public state
             // (a copy of about 30 numbers, included in the time), then step. No event fires

@@ -451,10 +451,14 @@ impl Aero {
                 ca_beta,
             } => {
                 // Nose first, these are |alpha| and |beta| (atan2(., |u|) = atan2(., u)).
+                // Otherwise atan(|w| / |u|) = |atan2(w, |u|)|, half the cost of `atan2`.
                 let (a_axis, b_axis) = if ANGLES && u.is_sign_positive() {
                     (alpha.abs(), beta.abs())
+                } else if u != 0.0 {
+                    let inv_u = 1.0 / u.abs();
+                    ((w.abs() * inv_u).atan(), (v.abs() * inv_u).atan())
                 } else {
-                    (w.atan2(u.abs()).abs(), v.atan2(u.abs()).abs())
+                    (w.atan2(0.0).abs(), v.atan2(0.0).abs())
                 };
                 f.x -= (ca0 + ca_alpha * a_axis + ca_beta * b_axis) * qs * (u / airspeed);
             }
@@ -491,7 +495,8 @@ impl Aero {
                     if vn <= 0.0 {
                         continue;
                     }
-                    let fl = Vector3::new(0.0, -cn * (vl.y / vn) * qs, -cn * (vl.z / vn) * qs);
+                    let k = cn * qs / vn;
+                    let fl = Vector3::new(0.0, -k * vl.y, -k * vl.z);
                     f += fl;
                     m += r.cross(&fl);
                 }

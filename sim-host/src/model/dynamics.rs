@@ -226,10 +226,17 @@ impl Model {
         let atm = ussa76(geo.alt_m);
         let a_sound = speed_of_sound_or_extended_mps(&atm);
         let v_rel_eci = v_eci - omega_e.cross(&r_eci);
-        let v_ned = c_ecf_to_ned * (c_eci_to_ecf * v_rel_eci);
-        let v_air_ned = v_ned - self.wind.ned_mps(geo.alt_m);
-        let v_air_b =
-            c_eci_to_b * (c_eci_to_ecf.transpose() * (c_ecf_to_ned.transpose() * v_air_ned));
+        let v_ned = if ANGLES {
+            c_ecf_to_ned * (c_eci_to_ecf * v_rel_eci)
+        } else {
+            Vector3::zeros() // only the loads report it
+        };
+        let mut v_air_b = c_eci_to_b * v_rel_eci;
+        if !matches!(self.wind, Wind::None) {
+            let wind_ned = self.wind.ned_mps(geo.alt_m);
+            v_air_b -=
+                c_eci_to_b * (c_eci_to_ecf.transpose() * (c_ecf_to_ned.transpose() * wind_ned));
+        }
         let omega_air_b = omega_b - c_eci_to_b * omega_e;
 
         // Propulsion and mass properties.

@@ -74,6 +74,10 @@ pub struct GeodeticTrig {
     pub cos_lon: f64,
 }
 
+/// Within this distance of the ellipsoid one pass of Bowring's iteration is exact to
+/// 1.3e-15 rad; farther out [`Planet::ecf_to_geodetic_trig`] takes a second.
+const ONE_PASS_BOWRING_MAX_ALT_M: f64 = 1_000.0;
+
 impl Planet {
     /// Rotating WGS84 Earth with J2-J4.
     pub fn wgs84() -> Self {
@@ -137,14 +141,17 @@ impl Planet {
     /// position, without a trigonometric function: cos(lambda) = x / w, sin(lambda) = y / w,
     /// and the latitude's from the direction (w, z_n) of the surface normal.
     /// `angles = false` leaves `lat_rad` and `lon_rad` at 0 (they cost two `atan2`).
-    #[inline]
+    #[inline(always)]
     pub fn ecf_to_geodetic_trig(&self, r: &Vector3<f64>, angles: bool) -> (Geodetic, GeodeticTrig) {
         let (x, y, z) = (r.x, r.y, r.z);
         let w = (x * x + y * y).sqrt();
         let hypot_inv = |p: f64, q: f64| 1.0 / (p * p + q * q).sqrt();
-        // alt, and the normal's direction (w_n, z_n): radial on a sphere.
-        let (alt_m, w_n, z_n) = match self.shape {
-            Shape::Sphere { radius_m } => (r.norm() - radius_m, w, z),
+        // alt, the normal's direction (w_n, z_n) (radial on a sphere) and 1 / |(w_n, z_n)|.
+        let (alt_m, w_n, z_n, k_n) = match self.shape {
+            Shape::Sphere { radius_m } => {
+                let r_m = r.norm();
+                (r_m - radius_m, w, z, 1.0 / r_m)
+            }
             Shape::Ellipsoid { a_m: a, f } => {
                 let e2 = f * (2.0 - f);
                 let b = a * (1.0 - f);
@@ -164,35 +171,45 @@ impl Planet {
                     };
                     return (g, trig);
                 }
-                // Bowring's iteration (1976) on the parametric latitude beta, twice from
+                // Bowring's iteration (1976) on the parametric latitude beta from
                 // tan(beta) = a z / (b w): tan(phi) = (z + e'^2 b sin^3 beta) /
-                // (w - e^2 a cos^3 beta), then tan(beta) = (1 - f) tan(phi). Exact to rounding
-                // from -10 km to 10 000 km (test against Zhu's closed form below).
-                let k = hypot_inv(a * z, b * w);
-                let (mut sin_beta, mut cos_beta) = (a * z * k, b * w * k);
-                let (mut z_n, mut w_n) = (z, w);
-                for it in 0..2 {
+                // (w - e^2 a cos^3 beta), then tan(beta) = (1 - f) tan(phi). One pass is exact
+                // to 1.3e-15 rad (8 nm) within 1 km of the ellipsoid, the error growing as h^2
+                // (1.4e-13 rad at 10 km); a second pass, taken when the first altitude is
+                // farther out, is exact to rounding from -10 km to 10 000 km (tests against
+                // Zhu's closed form below).
+                // sqrt(a^2 z^2 + b^2 w^2) from x^2 + y^2, not from w, so that neither square
+                // root waits for the other.
+                let w2 = x * x + y * y;
+                let k = 1.0 / (a * a * z * z + b * b * w2).sqrt();
+                let (sin_beta, cos_beta) = (a * z * k, b * w * k);
+                let mut z_n = z + ep2 * b * sin_beta.powi(3);
+                let mut w_n = w - e2 * a * cos_beta.powi(3);
+                // h = w cos(phi) + z sin(phi) - a sqrt(1 - e^2 sin^2(phi))
+                //   = (w w_n + z z_n - a sqrt(w_n^2 + (1 - e^2) z_n^2)) / |(w_n, z_n)|
+                let altitude = |z_n: f64, w_n: f64| {
+                    let k = hypot_inv(z_n, w_n);
+                    let root = (w_n * w_n + (1.0 - e2) * z_n * z_n).sqrt();
+                    ((w * w_n + z * z_n - a * root) * k, k)
+                };
+                let (mut alt, mut k_n) = altitude(z_n, w_n);
+                if alt.abs() > ONE_PASS_BOWRING_MAX_ALT_M {
+                    let k = hypot_inv((1.0 - f) * z_n, w_n);
+                    let (sin_beta, cos_beta) = ((1.0 - f) * z_n * k, w_n * k);
                     z_n = z + ep2 * b * sin_beta.powi(3);
                     w_n = w - e2 * a * cos_beta.powi(3);
-                    if it == 0 {
-                        let k = hypot_inv((1.0 - f) * z_n, w_n);
-                        (sin_beta, cos_beta) = ((1.0 - f) * z_n * k, w_n * k);
-                    }
+                    (alt, k_n) = altitude(z_n, w_n);
                 }
-                let k = hypot_inv(z_n, w_n);
-                let sin_lat = z_n * k;
-                // h = w cos(phi) + z sin(phi) - a sqrt(1 - e^2 sin^2(phi))
-                let alt = w * (w_n * k) + z * sin_lat - a * (1.0 - e2 * sin_lat * sin_lat).sqrt();
-                (alt, w_n, z_n)
+                (alt, w_n, z_n, k_n)
             }
         };
         let trig = if w > 0.0 {
-            let k = hypot_inv(z_n, w_n);
+            let inv_w = 1.0 / w;
             GeodeticTrig {
-                sin_lat: z_n * k,
-                cos_lat: w_n * k,
-                sin_lon: y / w,
-                cos_lon: x / w,
+                sin_lat: z_n * k_n,
+                cos_lat: w_n * k_n,
+                sin_lon: y * inv_w,
+                cos_lon: x * inv_w,
             }
         } else {
             // On the axis of a sphere.
@@ -214,6 +231,7 @@ impl Planet {
     /// Gravitation (mass attraction only) at a position, in the same axes as the position;
     /// valid in ECI and ECF alike since the zonal field is symmetric about z.
     /// Cartesian form of the zonal expansion (eq. 3.32-3.39; ERRATA: reference radius a).
+    #[inline(always)]
     pub fn gravitation(&self, r: &Vector3<f64>) -> Vector3<f64> {
         let r2 = r.norm_squared();
         let inv_r = 1.0 / r2.sqrt();
@@ -320,7 +338,20 @@ mod tests {
         for lat_deg in [
             -89.99, -45.0, 0.0, 0.001, 10.0, 28.5, 50.1, 67.0, 85.0, 89.999,
         ] {
-            for alt_m in [-10_000.0, 0.0, 300.0, 3_000.0, 80_000.0, 1.0e6, 1.0e7] {
+            for alt_m in [
+                -10_000.0f64,
+                -999.0,
+                0.0,
+                300.0,
+                999.0,
+                3_000.0,
+                80_000.0,
+                1.0e6,
+                1.0e7,
+            ] {
+                // One pass of the iteration within 1 km of the ellipsoid (1.3e-15 rad at
+                // most there, by the error's h^2 growth), two farther out (rounding).
+                let tol_rad = if alt_m.abs() < 1_000.0 { 2e-15 } else { 1e-15 };
                 let g = Geodetic {
                     lat_rad: f64::to_radians(lat_deg),
                     lon_rad: 0.7,
@@ -329,13 +360,13 @@ mod tests {
                 let r = p.geodetic_to_ecf(&g);
                 let (lat_zhu, alt_zhu) = zhu_1993(&r);
                 let (b, trig) = p.ecf_to_geodetic_trig(&r, true);
-                assert!((b.lat_rad - lat_zhu).abs() < 1e-15, "{lat_deg} {alt_m}");
+                assert!((b.lat_rad - lat_zhu).abs() < tol_rad, "{lat_deg} {alt_m}");
                 // a few ulp of 6.4e6 m
                 assert!((b.alt_m - alt_zhu).abs() < 1e-8, "{lat_deg} {alt_m}");
                 assert!((b.alt_m - alt_m).abs() < 1e-8, "{lat_deg} {alt_m}");
                 let (sl, cl) = b.lat_rad.sin_cos();
                 let (so, co) = b.lon_rad.sin_cos();
-                assert!((trig.sin_lat - sl).abs() < 1e-15 && (trig.cos_lat - cl).abs() < 1e-15);
+                assert!((trig.sin_lat - sl).abs() < tol_rad && (trig.cos_lat - cl).abs() < tol_rad);
                 assert!((trig.sin_lon - so).abs() < 1e-15 && (trig.cos_lon - co).abs() < 1e-15);
                 assert_eq!(p.ecf_to_geodetic_trig(&r, false).0.alt_m, b.alt_m);
             }

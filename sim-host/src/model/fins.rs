@@ -166,7 +166,7 @@ impl Fins {
     }
 
     /// Loads of the four fins at deflections `delta_rad` (thesis 3.4.3; moments r_fin x F).
-    #[inline]
+    #[inline(always)]
     pub fn loads(
         &self,
         delta_rad: &[f64; FIN_COUNT],

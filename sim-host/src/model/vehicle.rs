@@ -487,25 +487,28 @@ impl Vehicle {
 
     /// Total mass properties about the current c.g. and the rate of the inertia tensor
     /// (for the J_dot omega term), from the propellant state and its derivative.
-    #[inline]
+    #[inline(always)]
     pub fn mass_props(&self, prop: &PropState, d_prop: &PropState) -> (MassProps, Matrix3<f64>) {
         let (p, (dm_p, dx_p, dj_p)) = self.propulsion.propellant_mass_props_and_rate(prop, d_prop);
         let d = &self.dry;
         let m = d.mass_kg + p.mass_kg;
-        let x_cg = (d.mass_kg * d.cg_from_nose_m + p.mass_kg * p.cg_from_nose_m) / m;
+        let inv_m = 1.0 / m;
+        let x_cg = (d.mass_kg * d.cg_from_nose_m + p.mass_kg * p.cg_from_nose_m) * inv_m;
         // Parallel-axis shift along x: J += m dx^2 diag(0, 1, 1).
-        let lateral = Matrix3::from_diagonal(&Vector3::new(0.0, 1.0, 1.0));
         let shift = d.mass_kg * d.cg_from_nose_m.powi(2) + p.mass_kg * p.cg_from_nose_m.powi(2)
             - m * x_cg * x_cg;
-        let j = d.inertia_kgm2 + p.inertia_kgm2 + lateral * shift;
+        let mut j = d.inertia_kgm2 + p.inertia_kgm2;
+        j[(1, 1)] += shift;
+        j[(2, 2)] += shift;
         // d/dt of the same expression (the dry part is constant).
         let dm = dm_p;
-        let dx_cg = (dm_p * p.cg_from_nose_m + p.mass_kg * dx_p - dm * x_cg) / m;
+        let dx_cg = (dm_p * p.cg_from_nose_m + p.mass_kg * dx_p - dm * x_cg) * inv_m;
         let d_shift = dm_p * p.cg_from_nose_m.powi(2) + 2.0 * p.mass_kg * p.cg_from_nose_m * dx_p
             - dm * x_cg * x_cg
             - 2.0 * m * x_cg * dx_cg;
-        let mut j_dot = dj_p + lateral * d_shift;
-        let mut j = j;
+        let mut j_dot = dj_p;
+        j_dot[(1, 1)] += d_shift;
+        j_dot[(2, 2)] += d_shift;
         if self.dry_cg_offset_yz_m != [0.0, 0.0] {
             // The lateral offset's part of the parallel-axis theorem (the axial part is above):
             // sum_i m_i (|d_i|^2 I - d_i d_i^T) over dry and propellant, d_i from the total

@@ -207,8 +207,9 @@ impl Propulsion {
     }
 
     /// [`Self::propellant_mass_props`] and [`Self::propellant_mass_props_rate`] together
-    /// (the grain stack solves its regression once for both).
-    #[inline]
+    /// (the grain stack solves its regression once for both, the water rocket shares its
+    /// column geometry).
+    #[inline(always)]
     pub fn propellant_mass_props_and_rate(
         &self,
         state: &PropState,
@@ -216,6 +217,7 @@ impl Propulsion {
     ) -> (MassProps, (f64, f64, Matrix3<f64>)) {
         match self {
             Propulsion::ThrustCurve(m) => m.propellant_mass_props_and_rate(state, d_state),
+            Propulsion::Water(m) => m.propellant_mass_props_and_rate(state, d_state),
             _ => (
                 self.propellant_mass_props(state),
                 self.propellant_mass_props_rate(state, d_state),
