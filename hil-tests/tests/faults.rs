@@ -527,7 +527,13 @@ fn realtime_mixed_faults_are_counted_and_the_log_is_complete(p: ProtocolKind) {
     f.assert_survived(d);
     assert!(f.px.h2b.faults >= 14 && f.px.b2h.faults >= 8, "{}", f.what);
     assert!(f.b.rejected >= 5, "{}: {}", f.what, f.b);
-    assert!(f.r.n("crc_errors") >= 7, "{}", f.what);
+    // Seven flipped answers, each caught: as a CRC error, or as a decode error when the
+    // flipped bit made a 0x00 that split the frame (which depends on the answer's bytes).
+    assert!(
+        f.r.n("crc_errors") + f.r.n("decode_errors") >= 7,
+        "{}",
+        f.what
+    );
     // Loosely: most frames answered, and never more than what reached the host.
     let answered = f.r.n("commands_received");
     assert!(answered >= 1300, "{}: {answered}", f.what);

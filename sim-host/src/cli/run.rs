@@ -64,7 +64,8 @@ pub struct Args {
     pub on_timeout: OnTimeoutArg,
     #[arg(long, default_value_t = 1000)]
     pub lockstep_timeout_ms: u64,
-    /// Do not ask for SCHED_FIFO.
+    /// Do not ask for SCHED_FIFO (nor, in realtime, CPU pinning and locked memory; nor, in
+    /// either mode, the zero CPU wake-up latency hold of /dev/cpu_dma_latency).
     #[arg(long)]
     pub no_rt: bool,
     /// Write the run log (CSV) here.
@@ -173,6 +174,7 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
         cpu_plan: (!a.no_rt && a.mode != ModeArg::Lockstep)
             .then(crate::hil::clock::CpuPlan::current)
             .flatten(),
+        hold_cpu_latency: !a.no_rt,
     };
     let truth_every_frames = (a.frame_rate_hz / 50).max(1);
     Ok((

@@ -226,6 +226,28 @@ pub fn prefault_stack() {
     std::hint::black_box(&mut a);
 }
 
+/// A PM QoS request that holds the CPUs' wake-up latency at 0 (`/dev/cpu_dma_latency`, as
+/// cyclictest does) while it lives: idle CPUs poll instead of halting, so a wake-up (the
+/// physics thread's tick, the board's answer on the other CPU) does not pay for waking a
+/// halted virtual CPU. The request ends when this is dropped (the file is closed).
+#[derive(Debug)]
+pub struct CpuLatencyHold {
+    _file: std::fs::File,
+}
+
+/// Ask for [`CpuLatencyHold`]; the error says why not (the device needs root).
+pub fn hold_cpu_latency_zero() -> Result<CpuLatencyHold, String> {
+    use std::io::Write;
+    const PATH: &str = "/dev/cpu_dma_latency";
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(PATH)
+        .map_err(|e| format!("{PATH} refused ({e})"))?;
+    f.write_all(&0i32.to_ne_bytes())
+        .map_err(|e| format!("{PATH} refused ({e})"))?;
+    Ok(CpuLatencyHold { _file: f })
+}
+
 /// Timer slack of the calling thread (`PR_SET_TIMERSLACK`): the kernel may delay a
 /// normal-priority thread's wake-up by up to this much (50 us by default) to batch timers.
 /// SCHED_FIFO threads have none; this is for the fallback when FIFO is refused.
@@ -385,5 +407,28 @@ mod tests {
         })
         .join()
         .unwrap();
+    }
+
+    #[test]
+    fn cpu_latency_hold_sets_the_qos_target_to_zero_while_it_lives() {
+        use std::io::Read;
+        let read = || -> Option<i32> {
+            let mut b = [0u8; 4];
+            std::fs::File::open("/dev/cpu_dma_latency")
+                .ok()?
+                .read_exact(&mut b)
+                .ok()?;
+            Some(i32::from_ne_bytes(b))
+        };
+        match hold_cpu_latency_zero() {
+            Ok(hold) => {
+                assert_eq!(read(), Some(0));
+                drop(hold);
+                // Back to the default (2000 s) unless another holder (another test) is on.
+                assert!(read().is_some());
+            }
+            // Not root, or no such device: the error names the device.
+            Err(e) => assert!(e.contains("/dev/cpu_dma_latency"), "{e}"),
+        }
     }
 }

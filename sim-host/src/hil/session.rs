@@ -50,6 +50,8 @@ pub struct RunConfig {
     pub after_impact_s: f64,
     /// Realtime: where the physics and link threads run (None: wherever the kernel likes).
     pub cpu_plan: Option<super::clock::CpuPlan>,
+    /// Hold the CPUs' wake-up latency at 0 while the loop runs ([`super::clock::CpuLatencyHold`]).
+    pub hold_cpu_latency: bool,
 }
 
 impl Default for RunConfig {
@@ -64,6 +66,7 @@ impl Default for RunConfig {
             realtime_priority: true,
             after_impact_s: 0.5,
             cpu_plan: None,
+            hold_cpu_latency: true,
         }
     }
 }
@@ -261,6 +264,22 @@ pub fn physics_loop(
         tuning = realtime_tuning(cfg, realtime_priority.is_ok());
         locked = tuning.iter().any(|t| t == "memory locked");
     }
+    // Realtime and lockstep alike wake a thread at every tick or answer; held until the
+    // loop returns (dropped with this frame).
+    let _cpu_latency = if cfg.hold_cpu_latency {
+        match super::clock::hold_cpu_latency_zero() {
+            Ok(h) => {
+                tuning.push("CPU wake-up latency held at 0 (cpu_dma_latency)".to_string());
+                Some(h)
+            }
+            Err(e) => {
+                tuning.push(e);
+                None
+            }
+        }
+    } else {
+        None
+    };
     let clock = MonotonicClock;
     let rate = cfg.physics_rate_hz.max(1);
     let h = 1.0 / rate as f64;
