@@ -65,7 +65,7 @@ fn a_drag_error_is_named_and_its_size_recovered() {
 }
 
 #[test]
-fn the_thesis_flight_finds_the_simplified_thrust_and_the_late_accelerometer_is_a_gap() {
+fn the_thesis_flight_names_its_three_physical_causes_and_the_late_accelerometer_is_a_gap() {
     // Thesis 5.3: gusty wind, an uneven mass, the simplified thrust, an accelerometer that
     // started a second late.
     let (log, _) = flight(
@@ -80,15 +80,23 @@ fn the_thesis_flight_finds_the_simplified_thrust_and_the_late_accelerometer_is_a
     );
     let sc = Scenario::load("elektron-1-thesis", None, None).unwrap();
     let d = diagnose(&log, &sc, &DiagnoseConfig::default()).unwrap();
-    // The simplified thrust is the dominant cause and is found first. (Not yet: the wind and
-    // the uneven mass are not named in this flight; after the thrust, the gusts' residual
-    // swamps their deterministic part. See docs/gap-diagnosis.md, "Known limits".)
+    // The simplified thrust is the dominant cause and is found first; the uneven mass and
+    // the wind follow (each on the channels it shows in: after the thrust, most of what is
+    // left is the gusts' realisation, which no effect fits).
     assert_eq!(
         d.selected.first().map(String::as_str),
         Some("thrust_curve"),
         "{:?}",
         d.selected
     );
+    for cause in ["cg_offset", "wind"] {
+        assert!(
+            d.selected.iter().any(|s| s == cause),
+            "{cause}: {:?}",
+            d.rounds
+        );
+    }
+    assert_eq!(d.selected.len(), 3, "{:?}", d.selected);
     assert!(
         !d.selected.iter().any(|s| s == "time_offset"),
         "{:?}",

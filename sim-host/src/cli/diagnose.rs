@@ -185,6 +185,10 @@ pub struct BenchArgs {
     /// Print one JSON object (with every case) instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// Run only the plan's cases of this kind (same case numbers and seeds as in the full
+    /// run; the rates of the other kinds are then over no cases).
+    #[arg(long, value_parser = ["single", "pair", "none"])]
+    pub only: Option<String>,
 }
 
 pub fn run_bench_cmd(a: &BenchArgs) -> anyhow::Result<()> {
@@ -195,7 +199,8 @@ pub fn run_bench_cmd(a: &BenchArgs) -> anyhow::Result<()> {
     let progress = |done: usize, total: usize| {
         eprint!("\rdiagnose-bench: {done}/{total} flights");
     };
-    let r = run_bench(a.cases, a.seed, threads, &progress).map_err(anyhow::Error::msg)?;
+    let r = run_bench(a.cases, a.seed, threads, a.only.as_deref(), &progress)
+        .map_err(anyhow::Error::msg)?;
     eprintln!(
         "\rdiagnose-bench: {} flights in {:.1} s on {threads} threads",
         a.cases,

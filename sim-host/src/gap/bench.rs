@@ -1,8 +1,8 @@
 //! The blind benchmark of the diagnosis (`sim-host diagnose-bench`): synthetic flights with
 //! one hidden effect, with two, and with none, magnitudes drawn from the catalogue's
 //! documented ranges (docs/gap-effects.md), diagnosed without the truth, then scored.
-use super::diagnose::{diagnose, DiagnoseConfig, Diagnosis};
-use super::effects::{EffectName, EffectSpec, Scenario};
+use super::diagnose::{diagnose, CandidateOut, DiagnoseConfig, Diagnosis};
+use super::effects::{Effect, EffectName, EffectSpec, Scenario};
 use super::fit::wilson_95;
 use super::log::FlightLog;
 use super::synth::{synth, SynthSpec};
@@ -20,7 +20,11 @@ pub struct CaseResult {
     /// `single`, `pair` or `none`.
     pub kind: &'static str,
     pub truth: Vec<String>,
+    /// The hidden effects with every parameter the generator drew.
+    pub truth_effects: Vec<Effect>,
     pub selected: Vec<String>,
+    /// The diagnosis' forward-selection rounds (why a hidden effect was not named).
+    pub rounds: Vec<Vec<CandidateOut>>,
     pub indistinguishable: Vec<Vec<String>>,
     /// Truth effects named (top-ranked, or in the top-ranked's indistinguishable group).
     pub named: Vec<String>,
@@ -116,7 +120,9 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
         seed,
         kind,
         truth: effects.iter().map(|e| e.as_str().to_string()).collect(),
+        truth_effects: Vec::new(),
         selected: Vec::new(),
+        rounds: Vec::new(),
         indistinguishable: Vec::new(),
         named: Vec::new(),
         named_by_group: Vec::new(),
@@ -133,6 +139,7 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
             .map(|e| EffectSpec::parse(e.as_str()))
             .collect::<Result<_, _>>()?;
         let s = synth(&spec)?;
+        out.truth_effects = s.truth.effects.clone();
         let log =
             FlightLog::parse(&s.csv(), &format!("bench-{i}.csv")).map_err(|e| e.to_string())?;
         let d = diagnose(&log, &sc, &DiagnoseConfig::default())?;
@@ -172,6 +179,7 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
         }
         out.held_out_pct = d.held_out.iter().filter_map(|h| h.shrinkage_pct).collect();
         out.selected = d.selected;
+        out.rounds = d.rounds;
         out.indistinguishable = d.indistinguishable;
         Ok(())
     })();
@@ -216,15 +224,30 @@ pub fn plan(cases: usize, seed: u64) -> Result<Vec<Case>, String> {
     Ok(out)
 }
 
+/// The plan's cases with their case numbers; `only` keeps those of one kind (same numbers and
+/// seeds as in the full run, so that a kind's figures can be re-run alone).
+pub fn cases_of_kind(
+    cases: usize,
+    seed: u64,
+    only: Option<&str>,
+) -> Result<Vec<(usize, Case)>, String> {
+    Ok(plan(cases, seed)?
+        .into_iter()
+        .enumerate()
+        .filter(|(_, c)| only.is_none_or(|k| c.1 == k))
+        .collect())
+}
+
 /// Run the benchmark on `threads` threads (results do not depend on the count), calling
 /// `progress(done, total)` after each case.
 pub fn run_bench(
     cases: usize,
     seed: u64,
     threads: usize,
+    only: Option<&str>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<BenchReport, String> {
-    let plan = plan(cases, seed)?;
+    let plan = cases_of_kind(cases, seed, only)?;
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results = Mutex::new(Vec::with_capacity(cases));
@@ -235,8 +258,8 @@ pub fn run_bench(
                 if i >= plan.len() {
                     break;
                 }
-                let (s, kind, e) = plan[i].clone();
-                let r = run_case(i, s, kind, e);
+                let (index, (s, kind, e)) = plan[i].clone();
+                let r = run_case(index, s, kind, e);
                 if let Ok(mut v) = results.lock() {
                     v.push(r);
                 }
@@ -329,6 +352,14 @@ mod tests {
         assert!(p.iter().filter(|c| c.1 == "pair").all(|c| c.2[0] != c.2[1]));
         assert_eq!(p, plan(300, 7).unwrap());
         assert_ne!(p, plan(300, 8).unwrap());
+        // A kind alone keeps its case numbers and seeds.
+        let pairs = cases_of_kind(300, 7, Some("pair")).unwrap();
+        assert_eq!(pairs.len(), 50);
+        for (i, c) in &pairs {
+            assert_eq!(&p[*i], c);
+        }
+        assert_eq!(pairs[0].0, 150);
+        assert_eq!(cases_of_kind(300, 7, None).unwrap().len(), 300);
     }
 
     #[test]
@@ -338,7 +369,9 @@ mod tests {
             seed: 0,
             kind,
             truth: truth.iter().map(|s| s.to_string()).collect(),
+            truth_effects: Vec::new(),
             selected: sel.iter().map(|s| s.to_string()).collect(),
+            rounds: Vec::new(),
             indistinguishable: Vec::new(),
             named: named.iter().map(|s| s.to_string()).collect(),
             named_by_group: Vec::new(),

@@ -47,9 +47,15 @@ pub struct DiagnoseConfig {
     /// An effect must remove at least this fraction of the residual variance left above the
     /// noise floor.
     pub min_gain_frac: f64,
+    /// The same for the effects after the first (what is left after the first is mostly
+    /// the second effect plus the fitted model's own fidelity limits).
+    pub min_gain_frac_later: f64,
+    /// ...or at least this fraction of the excess in one channel.
+    pub min_channel_gain_frac_later: f64,
     /// Streams faster than this are thinned (every n-th sample) for the fit.
     pub max_rate_hz: f64,
-    /// After the first round only this many of its best candidates are refitted.
+    /// After the first round every remaining candidate is fitted with the effects so far
+    /// held; only this many of the strongest are then refitted jointly.
     pub shortlist: usize,
     /// Model-error floor added in quadrature to each stream's pad noise in the fit weights:
     /// the nominal model is not exact even without effects (integration, sub-models).
@@ -62,6 +68,9 @@ pub struct DiagnoseConfig {
     /// Levenberg-Marquardt iterations per fit at most (each flies the model once per
     /// physical parameter plus once).
     pub max_iterations: usize,
+    /// The same for the conditional screen of the rounds after the first (it only ranks the
+    /// candidates; the strongest are then refitted with `max_iterations`).
+    pub screen_iterations: usize,
     pub align: AlignConfig,
 }
 
@@ -78,12 +87,15 @@ impl Default for DiagnoseConfig {
             shortlist: 3,
             max_rate_hz: 250.0,
             min_gain_frac: 0.2,
+            min_gain_frac_later: 0.1,
+            min_channel_gain_frac_later: 0.5,
             floor_accel_mps2: 0.05,
             floor_gyro_radps: 0.005,
             floor_mag_ut: 0.2,
             floor_baro_pa: 2.0,
             transient_s: 0.03,
             max_iterations: 12,
+            screen_iterations: 4,
             align: AlignConfig::default(),
         }
     }
@@ -247,6 +259,34 @@ impl Engine<'_> {
         self.residuals_of(&sc, fs.tau_s, subset, noise_units)
     }
 
+    /// Per channel (stream and axis) with residuals above the noise (RMS over 1.5 noise
+    /// units) under `cur`: the fraction of that channel's excess residual variance that
+    /// `cand` removes. The largest over the channels (0 when none is above the noise).
+    fn best_channel_gain(&self, cur: &FittedSet, cand: &FittedSet) -> f64 {
+        let (a, b) = (self.raw_of(cur), self.raw_of(cand));
+        if a.len() != b.len() {
+            return 0.0;
+        }
+        // [stream][axis]: (n, sum r^2 under cur, under cand), in noise units.
+        let mut acc = [[(0usize, 0.0f64, 0.0f64); 3]; 4];
+        for ((i, k, ra), (_, _, rb)) in a.iter().zip(&b) {
+            let smp = &self.samples[*i];
+            let u = smp.inv_noise[*k];
+            let c = &mut acc[smp.stream as usize][*k];
+            c.0 += 1;
+            c.1 += (ra * u).powi(2);
+            c.2 += (rb * u).powi(2);
+        }
+        acc.iter()
+            .flatten()
+            .filter(|(n, ss, _)| *n > 0 && *ss / *n as f64 > 1.5 * 1.5)
+            .map(|(n, ss_a, ss_b)| {
+                let excess = ss_a - *n as f64;
+                (ss_a - ss_b) / excess
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// Raw residuals of a fitted set over all samples.
     fn raw_of(&self, set: &FittedSet) -> Vec<(usize, usize, f64)> {
         self.scenario(&set.effects, &set.nuisance)
@@ -259,15 +299,27 @@ impl Engine<'_> {
     /// `subset`: (the fit, with the refinement last).
     pub(crate) fn fit_scenario(
         &self,
-        mut params: Vec<Param>,
+        params: Vec<Param>,
         make: &dyn Fn(&[f64]) -> Option<Scenario>,
         subset: Subset,
         inflation: f64,
     ) -> Option<super::fit::Fit> {
+        self.fit_scenario_with(params, make, subset, inflation, self.cfg.max_iterations)
+    }
+
+    /// [`Self::fit_scenario`] with at most `max_iterations` Levenberg-Marquardt iterations.
+    fn fit_scenario_with(
+        &self,
+        mut params: Vec<Param>,
+        make: &dyn Fn(&[f64]) -> Option<Scenario>,
+        subset: Subset,
+        inflation: f64,
+        max_iterations: usize,
+    ) -> Option<super::fit::Fit> {
         let k = params.len();
         params.push(Param::new("launch_shift_s", 0.0, 0.02, -0.2, 0.2));
         let f = |p: &[f64]| self.residuals_of(&make(&p[..k])?, p[k], subset, false);
-        fit(&f, &params, inflation, self.cfg.max_iterations)
+        fit(&f, &params, inflation, max_iterations)
     }
 
     /// Fit the parameters of `effects` (all free, starting at `start` when given, else at
@@ -277,6 +329,20 @@ impl Engine<'_> {
         effects: &[EffectName],
         start: Option<&FittedSet>,
         subset: Subset,
+    ) -> Option<FittedSet> {
+        self.fit_set_holding(None, effects, start, subset, self.cfg.max_iterations)
+    }
+
+    /// [`Self::fit_set`] with the effects of `hold` kept at its values (they and their
+    /// sigmas are carried into the result, their parameters counted in its `k`): the
+    /// conditional fit that screens a candidate against what is already explained.
+    fn fit_set_holding(
+        &self,
+        hold: Option<&FittedSet>,
+        effects: &[EffectName],
+        start: Option<&FittedSet>,
+        subset: Subset,
+        max_iterations: usize,
     ) -> Option<FittedSet> {
         let start_nuisance = start.map(|s| s.nuisance.as_slice());
         let start = start.map(|s| &s.effects);
@@ -300,8 +366,9 @@ impl Engine<'_> {
             p.prior_mean = *v;
             params.push(p.clone());
         }
+        let held: EffectSet = hold.map(|h| h.effects.clone()).unwrap_or_default();
         let split = |p: &[f64]| -> EffectSet {
-            let mut set = Vec::new();
+            let mut set = held.clone();
             let mut i = 0;
             for (e, n) in effects.iter().zip(&sizes) {
                 set.push((*e, p[i..i + n].to_vec()));
@@ -310,7 +377,7 @@ impl Engine<'_> {
             set
         };
         let make = |p: &[f64]| self.scenario(&split(p), &p[k..k + NUISANCE]).ok();
-        let r = self.fit_scenario(params, &make, subset, 1.0)?;
+        let r = self.fit_scenario_with(params, &make, subset, 1.0, max_iterations)?;
         let set = split(&r.params[..k]);
         let nuisance = r.params[k..k + NUISANCE].to_vec();
         let tau = r.params[k + NUISANCE];
@@ -324,10 +391,13 @@ impl Engine<'_> {
         )?;
         let misfit = (r.chi2_data / r_fit.len().max(1) as f64).max(1.0);
         let infl = (misfit / effective_fraction(&r_fit)).sqrt();
-        let sigma: Vec<Vec<f64>> = split(&r.sigma[..k])
-            .into_iter()
-            .map(|(_, s)| s.into_iter().map(|x| x * infl).collect())
-            .collect();
+        let mut sigma: Vec<Vec<f64>> = hold.map(|h| h.sigma.clone()).unwrap_or_default();
+        sigma.extend(
+            split(&r.sigma[..k])
+                .into_iter()
+                .skip(held.len())
+                .map(|(_, s)| s.into_iter().map(|x| x * infl).collect::<Vec<f64>>()),
+        );
         // Judge the priors at their true centres (the search may have moved them).
         let chi2_prior: f64 = set
             .iter()
@@ -349,7 +419,7 @@ impl Engine<'_> {
             chi2: r.chi2_data,
             chi2_prior,
             n,
-            k,
+            k: k + hold.map_or(0, |h| h.k),
         })
     }
 }
@@ -549,6 +619,23 @@ pub struct StepOut {
     pub params: Vec<ParamOut>,
 }
 
+/// One candidate of a forward-selection round.
+#[derive(Clone, Debug, Serialize)]
+pub struct CandidateOut {
+    pub name: String,
+    /// BIC gain over the effects already added (positive: better).
+    pub delta_bic: f64,
+    /// The fitted magnitude over the effect's materiality threshold (>= 1: material).
+    pub magnitude_ratio: f64,
+    /// Fraction of the residual variance above the noise floor that it removes.
+    pub gain_frac: f64,
+    /// The largest such fraction in one channel (rounds after the first).
+    pub channel_gain_frac: f64,
+    /// `added`, `indistinguishable` (from the one added), `not significant`, `not material`,
+    /// `too small a gain`, or `weaker`.
+    pub verdict: String,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct ChannelPhaseOut {
     pub channel: String,
@@ -581,6 +668,9 @@ pub struct Diagnosis {
     pub selected: Vec<String>,
     /// Each forward-selection step.
     pub steps: Vec<StepOut>,
+    /// Every candidate of every forward-selection round, with the verdict that kept it out
+    /// or let it in (why an effect was not added).
+    pub rounds: Vec<Vec<CandidateOut>>,
     /// Noise-corrected shrinkage S* of all fitted samples with the selected effects.
     pub shrinkage_pct: Option<f64>,
     pub channels: Vec<ChannelPhaseOut>,
@@ -771,13 +861,7 @@ pub fn diagnose_with_series(
     let mut selected: Vec<EffectName> = Vec::new();
     let mut steps = Vec::new();
     let mut groups: Vec<Vec<String>> = Vec::new();
-    // Later rounds refit only the strongest candidates of the first.
-    let shortlist: Vec<EffectName> = singles
-        .iter()
-        .filter(|(_, d)| *d > cfg.bic_threshold)
-        .take(cfg.shortlist)
-        .map(|(fs, _)| fs.effects[0].0)
-        .collect();
+    let mut rounds: Vec<Vec<CandidateOut>> = Vec::new();
     while selected.len() < cfg.max_effects {
         // The residuals' correlation after the effects so far (gusts leave long correlated
         // runs that must not count as independent evidence).
@@ -789,70 +873,141 @@ pub fn diagnose_with_series(
                     .unwrap_or_default(),
             )
         };
-        let mut cands: Vec<(FittedSet, f64)> = Vec::new();
-        for e in EffectName::ALL {
-            if selected.contains(&e) || !applicable(e, nominal, log) {
-                continue;
-            }
-            if !selected.is_empty() && !shortlist.contains(&e) {
-                continue;
-            }
-            let fs = if selected.is_empty() {
-                singles
-                    .iter()
-                    .find(|(f, _)| f.effects[0].0 == e)
-                    .map(|(f, _)| f.clone())
-            } else {
-                let mut set = selected.clone();
-                set.push(e);
-                eng.fit_set(&set, Some(&current), Subset::All)
-            };
-            if let Some(fs) = fs {
-                let d = current.bic(f_eff) - fs.bic(f_eff);
-                cands.push((fs, d));
-            }
-        }
-        // Only effects of a material size compete.
-        // (Replacing the thesis' simplified thrust is itself material.)
         let switches = matches!(
             nominal.vehicle.propulsion,
             crate::model::propulsion::PropulsionConfig::WaterThesis(_)
         );
-        cands.retain(|(fs, _)| match (fs.effects.last(), fs.sigma.last()) {
-            (Some((EffectName::ThrustCurve, _)), _) if switches => true,
-            (Some((e, v)), Some(s)) => magnitude(*e, v, s) >= materiality(*e),
-            _ => false,
-        });
-        // ...and only effects that close a real part of what is left above the noise.
+        let single_of = |e: EffectName| {
+            singles
+                .iter()
+                .find(|(f, _)| f.effects[0].0 == e)
+                .map(|(f, _)| f)
+        };
+        let mut cands: Vec<(FittedSet, f64)> = Vec::new();
+        if selected.is_empty() {
+            cands = singles.clone();
+        } else {
+            // Screen every remaining candidate with the effects so far held at their values
+            // (what is left to explain), then refit the strongest few jointly.
+            let mut screened: Vec<(EffectName, FittedSet, f64)> = Vec::new();
+            for e in EffectName::ALL {
+                if selected.contains(&e) || !applicable(e, nominal, log) {
+                    continue;
+                }
+                let Some(fs) = eng.fit_set_holding(
+                    Some(&current),
+                    &[e],
+                    single_of(e),
+                    Subset::All,
+                    cfg.screen_iterations,
+                ) else {
+                    continue;
+                };
+                let d = current.bic(f_eff) - fs.bic(f_eff);
+                let (_, v) = fs.effects.last().expect("the candidate");
+                let sg = fs.sigma.last().expect("its sigmas");
+                let material = (e == EffectName::ThrustCurve && switches)
+                    || magnitude(e, v, sg) >= materiality(e);
+                if d > cfg.bic_threshold && material {
+                    screened.push((e, fs, d));
+                }
+            }
+            screened.sort_by(|a, b| b.2.total_cmp(&a.2));
+            for (e, fs, _) in screened.into_iter().take(cfg.shortlist) {
+                let mut set = selected.clone();
+                set.push(e);
+                // The joint refit, unless it ended worse than the conditional fit it started
+                // from (a local minimum of the larger problem).
+                let best = match eng.fit_set(&set, Some(&fs), Subset::All) {
+                    Some(joint) if joint.bic(f_eff) < fs.bic(f_eff) => joint,
+                    _ => fs,
+                };
+                let d = current.bic(f_eff) - best.bic(f_eff);
+                cands.push((best, d));
+            }
+        }
+        // Only effects of a material size compete (replacing the thesis' simplified thrust is
+        // itself material), and only effects that close a real part of what is left above
+        // the noise.
+        let first_round = selected.is_empty();
+        let min_gain_frac = if first_round {
+            cfg.min_gain_frac
+        } else {
+            cfg.min_gain_frac_later
+        };
         let rms_cur = eng
             .residuals(&current, Subset::All, true)
             .map_or(f64::NAN, |r| rms(&r));
         let excess = rms_cur * rms_cur - 1.0;
-        cands.retain(|(fs, _)| {
-            let r = eng
-                .residuals(fs, Subset::All, true)
-                .map_or(f64::NAN, |r| rms(&r));
-            excess > 0.0 && (rms_cur * rms_cur - r * r) >= cfg.min_gain_frac * excess
-        });
-        cands.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let Some((best, d_best)) = cands.first().cloned() else {
+        let mut round: Vec<(FittedSet, f64, CandidateOut)> = cands
+            .into_iter()
+            .map(|(fs, d)| {
+                let (e, v) = fs.effects.last().expect("a candidate set has an effect");
+                let s = fs.sigma.last().expect("one sigma row per effect");
+                let magnitude_ratio = if *e == EffectName::ThrustCurve && switches {
+                    f64::INFINITY
+                } else {
+                    magnitude(*e, v, s) / materiality(*e)
+                };
+                let r = eng
+                    .residuals(&fs, Subset::All, true)
+                    .map_or(f64::NAN, |r| rms(&r));
+                let gain_frac = (rms_cur * rms_cur - r * r) / excess;
+                // After the first effect, one channel's worth of evidence is enough: what is
+                // left elsewhere may be a gust realisation no effect can fit.
+                let channel_gain_frac = if first_round {
+                    0.0
+                } else {
+                    eng.best_channel_gain(&current, &fs)
+                };
+                let enough = excess > 0.0
+                    && (gain_frac >= min_gain_frac
+                        || channel_gain_frac >= cfg.min_channel_gain_frac_later);
+                let verdict = if d <= cfg.bic_threshold {
+                    "not significant"
+                } else if magnitude_ratio < 1.0 {
+                    "not material"
+                } else if !enough {
+                    "too small a gain"
+                } else {
+                    "weaker"
+                };
+                let out = CandidateOut {
+                    name: e.as_str().to_string(),
+                    delta_bic: d,
+                    magnitude_ratio,
+                    gain_frac,
+                    channel_gain_frac,
+                    verdict: verdict.to_string(),
+                };
+                (fs, d, out)
+            })
+            .collect();
+        round.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let best_i = round.iter().position(|c| c.2.verdict == "weaker");
+        let Some(best_i) = best_i else {
+            rounds.push(round.into_iter().map(|c| c.2).collect());
             break;
         };
-        if d_best <= cfg.bic_threshold {
-            break;
-        }
+        let (best, d_best) = (round[best_i].0.clone(), round[best_i].1);
         let margin = cfg
             .indistinguishable_bic
             .max(cfg.indistinguishable_frac * d_best);
         let name_of = |fs: &FittedSet| fs.effects.last().map(|(e, _)| *e);
-        let group: Vec<String> = cands
-            .iter()
-            .filter(|(_, d)| *d > cfg.bic_threshold && d_best - *d <= margin)
-            .filter_map(|(fs, _)| name_of(fs).map(|e| e.as_str().to_string()))
-            .collect();
+        let mut group: Vec<String> = Vec::new();
+        for (i, c) in round.iter_mut().enumerate() {
+            if i == best_i {
+                c.2.verdict = "added".to_string();
+                group.push(c.2.name.clone());
+            } else if c.2.verdict == "weaker" && d_best - c.1 <= margin {
+                c.2.verdict = "indistinguishable".to_string();
+                group.push(c.2.name.clone());
+            }
+        }
         if group.len() > 1 {
             groups.push(group);
         }
+        rounds.push(round.into_iter().map(|c| c.2).collect());
         let added = name_of(&best).expect("a candidate set has an effect");
         let (_, v) = best.effects.last().expect("non-empty");
         let rms_noise = eng
@@ -909,6 +1064,7 @@ pub fn diagnose_with_series(
         effects: effects_out,
         selected: selected.iter().map(|e| e.as_str().to_string()).collect(),
         steps,
+        rounds,
         shrinkage_pct: if selected.is_empty() {
             None
         } else {

@@ -503,18 +503,11 @@ impl Flight {
         self.apply_commands(cmd, h_s);
         let (t0, x0, mode, u) = (self.t_s, self.x, self.mode, self.inputs);
         let model = &self.model;
-        let mut first: Option<Loads> = None;
-        let mut f = |t: f64, x: &State| {
-            if first.is_none() {
-                let (d, l) = model.derivative(t, x, mode, &u);
-                first = Some(l);
-                d
-            } else {
-                model.stage_derivative(t, x, mode, &u)
-            }
-        };
+        // Every stage without the loads: the step's start loads are the last step's end
+        // loads (same state; `finish_step` reads only what the commands do not change from
+        // them: altitude, airspeed, rail travel).
+        let mut f = |t: f64, x: &State| model.stage_derivative(t, x, mode, &u);
         let x1 = rk4_step(&mut f, t0, &x0, h_s);
-        self.loads = first.unwrap_or(self.loads);
         self.finish_step(t0, x0, t0 + h_s, x1, None);
     }
 
