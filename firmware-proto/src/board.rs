@@ -18,6 +18,7 @@
 
 use crate::controller::{Controller, Gains, Mode};
 use crate::launch::{LaunchConfig, LaunchDetector};
+use crate::recovery::{ApogeeConfig, ApogeeDetector, DeployReason};
 use crate::sequence::SequenceTable;
 use core::fmt;
 use protocol::message::{
@@ -46,6 +47,8 @@ pub struct BoardConfig {
     pub gyro_range_radps: f32,
     /// The tilt sequence for [`Mode::Sequence`].
     pub sequence: SequenceTable,
+    /// Apogee detection and the deploy output ([`crate::recovery`]); None: never deploys.
+    pub recovery: Option<ApogeeConfig>,
 }
 
 impl Default for BoardConfig {
@@ -59,6 +62,7 @@ impl Default for BoardConfig {
             accel_range_mps2: 16.0 * crate::launch::G_MPS2,
             gyro_range_radps: 2000.0 * (core::f32::consts::PI / 180.0),
             sequence: SequenceTable::new(),
+            recovery: None,
         }
     }
 }
@@ -124,6 +128,7 @@ pub struct Board {
     accel_range_mps2: f32,
     gyro_range_radps: f32,
     detector: LaunchDetector,
+    apogee: Option<ApogeeDetector>,
     controller: Controller,
     counters: Counters,
     /// Host's frame rate from its Hello, Hz (0 before one).
@@ -145,6 +150,7 @@ impl Board {
             accel_range_mps2: cfg.accel_range_mps2,
             gyro_range_radps: cfg.gyro_range_radps,
             detector: LaunchDetector::new(cfg.launch),
+            apogee: cfg.recovery.map(ApogeeDetector::new),
             controller: Controller::new(cfg.mode, cfg.gains, cfg.max_fin_rad, cfg.sequence),
             counters: Counters::default(),
             frame_rate_hz: 0,
@@ -198,6 +204,9 @@ impl Board {
     pub fn reset_run(&mut self) {
         inc(&mut self.counters.run_resets);
         self.detector.reset();
+        if let Some(a) = self.apogee.as_mut() {
+            a.reset();
+        }
         self.controller.reset();
         self.last_frame_now_us = None;
         self.last_seq = None;
@@ -235,6 +244,9 @@ impl Board {
         self.last_seq = Some(f.seq);
         self.last_time_us = Some(self.last_time_us.map_or(f.time_us, |t| t.max(f.time_us)));
         self.detector.update(f);
+        if let Some(a) = self.apogee.as_mut() {
+            a.update(f, self.detector.launch_us());
+        }
         let fin_rad = self.controller.update(f, self.detector.launch_us());
         inc(&mut self.counters.commands);
         FinCommand {
@@ -306,12 +318,16 @@ impl Board {
     }
 
     /// Current `status` flags: LAUNCHED once detected, FAILSAFE while engaged, CLOSED_LOOP
-    /// while rate damping is flying (launched, not in failsafe).
+    /// while rate damping is flying (launched, not in failsafe), DEPLOY once the recovery
+    /// output is raised (latched for the run).
     pub fn flags(&self) -> u8 {
         let launched = self.detector.launched();
         let mut f = 0;
         if launched {
             f |= status::LAUNCHED;
+        }
+        if self.deployed().is_some() {
+            f |= status::DEPLOY;
         }
         if self.failsafe {
             f |= status::FAILSAFE;
@@ -328,6 +344,11 @@ impl Board {
     /// The detected launch time `t_L` (frame time, us).
     pub fn launch_us(&self) -> Option<u64> {
         self.detector.launch_us()
+    }
+
+    /// When (frame time, us) and why the deploy output was raised in this run.
+    pub fn deployed(&self) -> Option<(u64, DeployReason)> {
+        self.apogee.as_ref().and_then(|a| a.deployed())
     }
 
     pub fn launch_detector(&self) -> &LaunchDetector {

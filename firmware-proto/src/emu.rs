@@ -123,6 +123,8 @@ pub struct Summary {
     pub failsafes: u32,
     /// The detected launch time `t_L` (frame time, us), if detected in the current run.
     pub launch_us: Option<u64>,
+    /// When (frame time, us) and why the deploy output was raised in the current run.
+    pub deploy: Option<(u64, crate::recovery::DeployReason)>,
     pub end: End,
 }
 
@@ -138,6 +140,7 @@ impl Summary {
             hellos_refused: 0,
             failsafes: 0,
             launch_us: None,
+            deploy: None,
             end,
         }
     }
@@ -166,6 +169,9 @@ impl fmt::Display for Summary {
             Some(t) => write!(f, "launch at {:.6} s", t as f64 / 1e6)?,
             None => f.write_str("no launch")?,
         }
+        if let Some((t, why)) = self.deploy {
+            write!(f, ", deploy at {:.6} s ({why:?})", t as f64 / 1e6)?;
+        }
         write!(f, "; {}", self.end)
     }
 }
@@ -188,6 +194,7 @@ struct Emu<'a> {
     commands: u64,
     send_errors: u64,
     launch_reported: bool,
+    deploy_reported: bool,
     out: Vec<u8>,
 }
 
@@ -293,6 +300,17 @@ impl Emu<'_> {
         } else if self.board.launch_us().is_none() {
             // A new run (Hello or time running backwards).
             self.launch_reported = false;
+        }
+        match self.board.deployed() {
+            Some((t, why)) if !self.deploy_reported => {
+                self.deploy_reported = true;
+                self.log(format_args!(
+                    "deploy output raised: {why:?} at {:.6} s (frame time)",
+                    t as f64 / 1e6
+                ));
+            }
+            None => self.deploy_reported = false,
+            _ => {}
         }
     }
 
@@ -430,6 +448,7 @@ impl Emu<'_> {
             hellos_refused: c.hellos_refused,
             failsafes: c.failsafe_entries,
             launch_us: self.board.launch_us(),
+            deploy: self.board.deployed(),
             end,
         }
     }
@@ -480,6 +499,7 @@ fn run_inner(
         commands: 0,
         send_errors: 0,
         launch_reported: false,
+        deploy_reported: false,
         out: Vec::with_capacity(512),
     };
     let deadline = cfg.max_duration.map(|d| start + d);
@@ -717,6 +737,7 @@ impl Summary {
         self.hellos_refused = self.hellos_refused.saturating_add(later.hellos_refused);
         self.failsafes = self.failsafes.saturating_add(later.failsafes);
         self.launch_us = later.launch_us.or(self.launch_us);
+        self.deploy = later.deploy.or(self.deploy);
         self.end = later.end;
         self
     }

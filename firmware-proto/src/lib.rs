@@ -3,6 +3,7 @@
 //!
 //! - [`launch`]: launch detection from the axial specific force (threshold + hold time).
 //! - [`controller`]: neutral, tilt-sequence and rate-damping fin commands.
+//! - [`recovery`]: apogee detection (barometer while coasting, timer backup), the deploy output.
 //! - [`sequence`]: the fixed-capacity tilt-sequence table and its CSV parser.
 //! - [`board`]: [`Board`] ties them together behind the protocol's messages, with the
 //!   failsafe timer, heartbeat and counters.
@@ -15,6 +16,7 @@ extern crate std;
 pub mod board;
 pub mod controller;
 pub mod launch;
+pub mod recovery;
 pub mod sequence;
 
 #[cfg(feature = "std")]
@@ -23,6 +25,7 @@ pub mod emu;
 pub use board::{Board, BoardConfig, Counters, HelloError};
 pub use controller::{Gains, Mode};
 pub use launch::{LaunchConfig, LaunchDetector};
+pub use recovery::{ApogeeConfig, ApogeeDetector, DeployReason};
 pub use sequence::{parse_sequence, SeqError, SeqErrorReason, SequenceTable};
 
 /// The protocol version this core speaks.

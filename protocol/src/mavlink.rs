@@ -67,6 +67,10 @@ pub const BARO_FIELDS: HilSensorUpdatedFlags =
 /// defines only bit 0, LOCKSTEP, and receivers ignore the others).
 pub const STATUS_SHIFT_IN_FLAGS: u32 = 8;
 
+/// The HIL_ACTUATOR_CONTROLS channel of the recovery (deploy) output: `controls[4]` is 1.0
+/// while DEPLOY is raised, else 0 (so that MAVLink 2's trimming still drops it).
+pub const DEPLOY_CONTROL_INDEX: usize = 4;
+
 /// ISA (troposphere) pressure altitude, m, of a static pressure in Pa.
 pub fn pressure_altitude_m(pressure_pa: f32) -> f32 {
     44_330.77 * (1.0 - (pressure_pa / 101_325.0).powf(0.190_263))
@@ -167,7 +171,9 @@ pub fn mode_flags(status_bits: u8) -> MavModeFlag {
 /// FinCommand to HIL_ACTUATOR_CONTROLS.
 ///
 /// - `controls[0..4]` = fins A, B, C, D as `fin_rad / max_fin_rad`, clamped to [-1, 1] (NaN,
-///   or a `max_fin_rad` that is not finite and positive, gives 0); `controls[4..16]` = 0.
+///   or a `max_fin_rad` that is not finite and positive, gives 0); `controls[4]` (the
+///   recovery channel, [`DEPLOY_CONTROL_INDEX`]) = 1.0 while DEPLOY is set, else 0;
+///   `controls[5..16]` = 0.
 /// - `time_usec` = `time_usec_echo`, the `time_usec` of the HIL_SENSOR this answers.
 /// - `mode` = 0. MAVLink 2 trims a payload's trailing zero bytes, and `mode` is the last
 ///   field: left 0, the 48 zero bytes of `controls[4..16]` go too (93 -> 45 bytes a frame,
@@ -184,6 +190,9 @@ pub fn fin_command_to_hil_actuator_controls(
     for (c, &fin) in controls.iter_mut().zip(&cmd.fin_rad) {
         *c = to_control(fin, max_fin_rad);
     }
+    if cmd.flags & status::DEPLOY != 0 {
+        controls[DEPLOY_CONTROL_INDEX] = 1.0;
+    }
     HIL_ACTUATOR_CONTROLS_DATA {
         time_usec: time_usec_echo,
         flags: HilActuatorControlsFlags::HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
@@ -196,7 +205,8 @@ pub fn fin_command_to_hil_actuator_controls(
 }
 
 /// HIL_ACTUATOR_CONTROLS to FinCommand: `fin_rad[i] = controls[i].clamp(-1, 1) * max_fin_rad`
-/// (NaN gives 0), `flags` from bits 8..=15 of `flags`. `seq` is recovered by the caller from
+/// (NaN gives 0), `flags` from bits 8..=15 of `flags`, plus DEPLOY when the recovery channel
+/// `controls[4]` is above 0.5 (a board that drives only the channel). `seq` is recovered by the caller from
 /// `time_usec` (the echo of the HIL_SENSOR answered; see the module docs).
 pub fn hil_actuator_controls_to_fin_command(
     h: &HIL_ACTUATOR_CONTROLS_DATA,
@@ -212,10 +222,14 @@ pub fn hil_actuator_controls_to_fin_command(
             c.clamp(-1.0, 1.0) * max
         };
     }
+    let mut flags = (h.flags.bits() >> STATUS_SHIFT_IN_FLAGS) as u8;
+    if h.controls[DEPLOY_CONTROL_INDEX] > 0.5 {
+        flags |= status::DEPLOY;
+    }
     FinCommand {
         seq,
         fin_rad,
-        flags: (h.flags.bits() >> STATUS_SHIFT_IN_FLAGS) as u8,
+        flags,
     }
 }
 

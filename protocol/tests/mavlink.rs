@@ -70,6 +70,21 @@ fn mavlink_golden() -> Vec<(&'static str, u8, u8, u8, MavMessage)> {
             )),
         ),
         (
+            "hil_actuator_controls_deploy",
+            8,
+            BOARD_SYSTEM_ID,
+            BOARD_COMPONENT_ID,
+            MavMessage::HIL_ACTUATOR_CONTROLS(fin_command_to_hil_actuator_controls(
+                &FinCommand {
+                    seq: 0,
+                    fin_rad: [0.0; 4],
+                    flags: status::LAUNCHED | status::DEPLOY,
+                },
+                6_000_000,
+                MAX_FIN_RAD,
+            )),
+        ),
+        (
             "heartbeat_board",
             0,
             BOARD_SYSTEM_ID,
@@ -255,7 +270,8 @@ fn hil_actuator_controls_scaling_clamping_echo_and_flags() {
     assert_eq!(h.controls[1], -1.0);
     assert_eq!(h.controls[2], 1.0, "clamped");
     assert_eq!(h.controls[3], 0.0, "NaN is neutral");
-    assert!(h.controls[4..].iter().all(|&c| c == 0.0));
+    assert_eq!(h.controls[4], 1.0, "DEPLOY drives the recovery channel");
+    assert!(h.controls[5..].iter().all(|&c| c == 0.0));
     assert!(h
         .flags
         .contains(HilActuatorControlsFlags::HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP));
@@ -294,6 +310,27 @@ fn hil_actuator_controls_scaling_clamping_echo_and_flags() {
     h2.controls[1] = f32::NAN;
     let b2 = hil_actuator_controls_to_fin_command(&h2, MAX_FIN_RAD, 0);
     assert_eq!((b2.fin_rad[0], b2.fin_rad[1]), (MAX_FIN_RAD, 0.0));
+    // Without DEPLOY the recovery channel stays 0; a board that drives only the channel
+    // (status byte 0) still reads as deploying, one at 0.5 or below does not.
+    let quiet = fin_command_to_hil_actuator_controls(
+        &FinCommand {
+            flags: status::LAUNCHED,
+            ..FinCommand::default()
+        },
+        0,
+        MAX_FIN_RAD,
+    );
+    assert_eq!(quiet.controls[DEPLOY_CONTROL_INDEX], 0.0);
+    let mut only_channel = quiet;
+    only_channel.flags = HilActuatorControlsFlags::HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP;
+    only_channel.controls[DEPLOY_CONTROL_INDEX] = 0.9;
+    let b3 = hil_actuator_controls_to_fin_command(&only_channel, MAX_FIN_RAD, 0);
+    assert_eq!(b3.flags, status::DEPLOY);
+    only_channel.controls[DEPLOY_CONTROL_INDEX] = 0.5;
+    assert_eq!(
+        hil_actuator_controls_to_fin_command(&only_channel, MAX_FIN_RAD, 0).flags,
+        0
+    );
 }
 
 #[test]

@@ -171,6 +171,7 @@ fn simulate_json_is_one_object_with_the_summary() {
             "water_exhausted",
             "burnout",
             "apogee",
+            "deploy",
             "impact"
         ]
     );

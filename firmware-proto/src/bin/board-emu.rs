@@ -4,7 +4,7 @@
 //! board-emu --link LINK --protocol postcard|mavlink [--mode neutral|sequence|damping]
 //!           [--sequence FILE] [--latency-us N] [--failsafe-ms N] [--gains kp,kq,kr]
 //!           [--max-fin-deg D] [--launch-threshold-mps2 A] [--launch-hold-ms N]
-//!           [--max-seconds S] [--quiet] [--verbose]
+//!           [--recovery] [--deploy-backup-s S] [--max-seconds S] [--quiet] [--verbose]
 //! ```
 //!
 //! It runs until `--max-seconds` pass, SIGINT/SIGTERM, or the link ends: a `tcpout` peer that
@@ -68,6 +68,12 @@ struct Args {
     /// Launch hold time above the threshold, ms.
     #[arg(long, default_value_t = 20, value_name = "N")]
     launch_hold_ms: u64,
+    /// Detect apogee (barometer while coasting, timer backup) and raise the deploy output.
+    #[arg(long)]
+    recovery: bool,
+    /// The deploy timer backup, s after the detected launch (implies --recovery).
+    #[arg(long, value_name = "S")]
+    deploy_backup_s: Option<f64>,
     /// Stop after this many seconds.
     #[arg(long, value_name = "S")]
     max_seconds: Option<f64>,
@@ -126,6 +132,14 @@ fn config(a: &Args) -> Result<(LinkSpec, EmuConfig), String> {
         Some(s) => return Err(format!("--max-seconds must be >= 0, got {s}")),
         None => None,
     };
+    let recovery = match a.deploy_backup_s {
+        Some(s) if s.is_finite() && s > 0.0 => Some(firmware_proto::ApogeeConfig {
+            backup_us: (s * 1e6) as u64,
+            ..Default::default()
+        }),
+        Some(s) => return Err(format!("--deploy-backup-s must be > 0, got {s}")),
+        None => a.recovery.then(firmware_proto::ApogeeConfig::default),
+    };
     let board = BoardConfig {
         mode,
         gains,
@@ -136,6 +150,7 @@ fn config(a: &Args) -> Result<(LinkSpec, EmuConfig), String> {
         },
         failsafe_timeout_us: a.failsafe_ms.saturating_mul(1000),
         sequence,
+        recovery,
         ..Default::default()
     };
     Ok((

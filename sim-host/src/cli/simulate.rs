@@ -169,7 +169,34 @@ pub fn summary_json(f: &Flight, site: &SiteConfig) -> serde_json::Value {
         "impact_speed_mps": f.event_time(EventKind::Impact).map(|_| s.impact_speed_mps),
         "flight_time_s": f.t_s,
         "events": events,
+        "recovery": f.recovery_report(),
     })
+}
+
+/// One line on the recovery: the deployment (or its absence), its flags, the descent and the
+/// landing point.
+pub fn recovery_text(r: &crate::model::recovery::RecoveryReport) -> String {
+    let n = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.1}"));
+    let mut s = match r.deploy_time_s {
+        Some(t) => format!(
+            "deployed at {t:.3} s, {} m above the site, airspeed {} m/s{}",
+            n(r.deploy_altitude_m),
+            n(r.deploy_airspeed_mps),
+            if r.too_early { " (TOO EARLY)" } else { "" }
+        ),
+        None => "NEVER deployed".to_string(),
+    };
+    if r.descent_rate_mps.is_some() {
+        s.push_str(&format!(
+            "; touchdown at {} m/s down (canopy's steady rate {:.1} m/s), {} m from the pad ({} m N, {} m E)",
+            n(r.descent_rate_mps),
+            r.terminal_descent_rate_mps,
+            n(r.landing_distance_m),
+            n(r.landing_north_m),
+            n(r.landing_east_m)
+        ));
+    }
+    s
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
@@ -197,7 +224,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
         o => anyhow::bail!("--integrator must be rk4 or dopri, got `{o}`"),
     };
-    let (flight, site) = build_flight(&a.vehicle, a.site.as_deref())?;
+    let (mut flight, site) = build_flight(&a.vehicle, a.site.as_deref())?;
+    // Offline there is no board: the host deploys the parachute at apogee (plus its delay).
+    flight.deploy_at_apogee();
     let sequence = match &a.sequence {
         Some(p) => {
             let t = std::fs::read_to_string(p)
@@ -345,6 +374,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         println!("  events:");
         for e in flight.events() {
             println!("    {:<16} {:8.3} s", e.kind.name(), e.t_s);
+        }
+        if let Some(r) = flight.recovery_report() {
+            println!("  recovery           {}", recovery_text(&r));
         }
         println!("  run ended          at {} s ({end})", g("flight_time_s"));
         if let Some(p) = &a.out {

@@ -103,6 +103,8 @@ pub struct Inputs {
     /// Thrust-vector angles delta_theta (about y) and delta_psi (about z) (eq. 3.72).
     pub tvc_pitch_rad: f64,
     pub tvc_yaw_rad: f64,
+    /// Run time of the parachute's ejection (model/recovery.rs), once deployed.
+    pub canopy_ejection_t_s: Option<f64>,
 }
 
 /// Flight mode: guided by the rail (held on the pad until the net force lifts it), free, or
@@ -164,6 +166,9 @@ pub struct Loads {
     pub moment_aero_b_nm: Vector3<f64>,
     pub moment_thrust_b_nm: Vector3<f64>,
     pub moment_fins_b_nm: Vector3<f64>,
+    /// The parachute's pull and its moment about the c.g. (zero until the ejection).
+    pub force_canopy_b_n: Vector3<f64>,
+    pub moment_canopy_b_nm: Vector3<f64>,
     pub gravity_eci_mps2: Vector3<f64>,
     /// Inertial acceleration of the c.g. (after the rail constraint), ECI.
     pub accel_eci_mps2: Vector3<f64>,
@@ -288,10 +293,28 @@ impl Model {
 
         // Gravitation at the c.g. (eq. 3.32-3.39).
         let g_eci = self.planet.gravitation(&r_eci);
-        let f_b = aero.force_b_n + f_thr + fin.force_b_n;
+        let mut f_b = aero.force_b_n + f_thr + fin.force_b_n;
+        // The canopy (model/recovery.rs) pulls at its anchor once ejected.
+        let mut f_canopy = Vector3::zeros();
+        let mut m_canopy = Vector3::zeros();
+        if let (Some(rec), Some(t_ej)) = (&veh.recovery, u.canopy_ejection_t_s) {
+            if t_s > t_ej {
+                f_canopy = super::recovery::canopy_drag_b_n(
+                    rec.cd_area_m2(t_s - t_ej),
+                    atm.density_kgpm3,
+                    &v_air_b,
+                );
+                m_canopy =
+                    super::recovery::canopy_moment_b_nm(&f_canopy, rec.attach_from_nose_m, x_cg);
+                f_b += f_canopy;
+            }
+        }
         // eq. 3.23
         let mut a_eci = c_b_to_eci * f_b / m + g_eci;
         let mut m_b = aero.moment_b_nm + m_thr + fin.moment_b_nm;
+        if u.canopy_ejection_t_s.is_some() {
+            m_b += m_canopy;
+        }
         if veh.dry_cg_offset_yz_m != [0.0, 0.0] {
             // Forces acting on the body axis have the extra moment r_axis x F about a c.g.
             // off the axis by e: r_axis = -e (the uneven mass, CONVENTIONS.md).
@@ -382,6 +405,8 @@ impl Model {
             moment_aero_b_nm: aero.moment_b_nm,
             moment_thrust_b_nm: m_thr,
             moment_fins_b_nm: fin.moment_b_nm,
+            force_canopy_b_n: f_canopy,
+            moment_canopy_b_nm: m_canopy,
             gravity_eci_mps2: g_eci,
             accel_eci_mps2: a_eci,
             specific_force_b_mps2: c_eci_to_b * (a_eci - g_eci),

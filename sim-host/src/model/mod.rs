@@ -9,6 +9,7 @@ pub mod fins;
 pub mod frames;
 pub mod integrate;
 pub mod propulsion;
+pub mod recovery;
 pub mod sequence;
 pub mod sim;
 pub mod vehicle;

@@ -331,6 +331,8 @@ pub enum EventKind {
     WaterExhausted,
     Burnout,
     Apogee,
+    /// The parachute's ejection (model/recovery.rs).
+    Deploy,
     Impact,
 }
 
@@ -342,6 +344,7 @@ impl EventKind {
             EventKind::WaterExhausted => "water_exhausted",
             EventKind::Burnout => "burnout",
             EventKind::Apogee => "apogee",
+            EventKind::Deploy => "deploy",
             EventKind::Impact => "impact",
         }
     }
@@ -373,6 +376,27 @@ pub struct Stats {
     pub impact_lon_rad: f64,
 }
 
+/// What the recovery system did (model/recovery.rs): when it was commanded and ejected, the
+/// flight state at the ejection and at touchdown.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RecoveryState {
+    /// Offline, no board: the host commands the deployment at apogee.
+    pub deploy_at_apogee: bool,
+    /// When the deployment was commanded (run time).
+    pub command_t_s: Option<f64>,
+    /// When the canopy leaves the head: the command plus the mechanism's delay.
+    pub ejection_t_s: Option<f64>,
+    /// Whether the ejection has happened (its event is in the flight's events).
+    pub ejected: bool,
+    /// At the ejection (the end of the step it fell in): altitude MSL, airspeed, speed over
+    /// the ground.
+    pub ejection_alt_m: f64,
+    pub ejection_airspeed_mps: f64,
+    pub ejection_speed_mps: f64,
+    /// Vertical speed at touchdown, down positive.
+    pub touchdown_descent_rate_mps: f64,
+}
+
 /// Which integrator drives a flight.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Integrator {
@@ -394,6 +418,8 @@ pub struct Flight {
     events: [Option<Event>; MAX_EVENTS],
     n_events: usize,
     pub stats: Stats,
+    /// The parachute's deployment (inert without a `[recovery]` section).
+    pub recovery: RecoveryState,
     /// Loads at the start of the last step (from its first derivative evaluation).
     pub loads: Loads,
     lifted_off: bool,
@@ -432,6 +458,7 @@ impl Flight {
                 ..Default::default()
             },
             loads,
+            recovery: RecoveryState::default(),
             lifted_off,
             water_done: false,
             burned_out: false,
@@ -488,6 +515,76 @@ impl Flight {
         }
     }
 
+    /// Command the parachute's deployment at run time `t_s` (the board's DEPLOY output, or the
+    /// host at apogee): the canopy ejects `deploy_delay_s` later. Only the first command
+    /// counts; false (and nothing happens) when the vehicle has no `[recovery]` or it was
+    /// already commanded. No allocation.
+    pub fn command_deploy(&mut self, t_s: f64) -> bool {
+        let Some(rec) = &self.model.vehicle.recovery else {
+            return false;
+        };
+        if self.recovery.command_t_s.is_some() {
+            return false;
+        }
+        self.recovery.command_t_s = Some(t_s);
+        self.recovery.ejection_t_s = Some(t_s + rec.deploy_delay_s);
+        self.inputs.canopy_ejection_t_s = self.recovery.ejection_t_s;
+        true
+    }
+
+    /// The recovery's outcome, if the vehicle carries a parachute: the deployment, the
+    /// descent and the landing point relative to the launch site.
+    pub fn recovery_report(&self) -> Option<super::recovery::RecoveryReport> {
+        let rec = self.model.vehicle.recovery.as_ref()?;
+        let r = &self.recovery;
+        let m = &self.model;
+        let landed = self.finished();
+        let g = m.ground_alt_m;
+        let pad = m.planet.ecf_to_geodetic(&m.rail.r0_ecf_m);
+        let ground_atm = super::atmosphere::ussa76(g);
+        let g0 = m.planet.gravitation(&m.rail.r0_ecf_m).norm();
+        let (north, east) = if landed {
+            let p = m.planet.geodetic_to_ecf(&super::earth::Geodetic {
+                lat_rad: self.stats.impact_lat_rad,
+                lon_rad: self.stats.impact_lon_rad,
+                alt_m: g,
+            });
+            let base = m
+                .planet
+                .geodetic_to_ecf(&super::earth::Geodetic { alt_m: g, ..pad });
+            let ned = frames::dcm_ecf_to_ned(pad.lat_rad, pad.lon_rad) * (p - base);
+            (Some(ned.x), Some(ned.y))
+        } else {
+            (None, None)
+        };
+        let ej = r.ejected;
+        Some(super::recovery::RecoveryReport {
+            command_time_s: r.command_t_s,
+            deploy_time_s: r.ejection_t_s.filter(|_| ej),
+            deploy_altitude_m: ej.then_some(r.ejection_alt_m - g),
+            deploy_airspeed_mps: ej.then_some(r.ejection_airspeed_mps),
+            deploy_speed_mps: ej.then_some(r.ejection_speed_mps),
+            too_early: ej && r.ejection_airspeed_mps > rec.max_deploy_airspeed_mps,
+            never: !ej,
+            descent_rate_mps: landed.then_some(r.touchdown_descent_rate_mps),
+            terminal_descent_rate_mps: rec.terminal_descent_rate_mps(
+                m.vehicle.dry.mass_kg,
+                g0,
+                ground_atm.density_kgpm3,
+            ),
+            landing_lat_deg: landed.then(|| self.stats.impact_lat_rad.to_degrees()),
+            landing_lon_deg: landed.then(|| self.stats.impact_lon_rad.to_degrees()),
+            landing_north_m: north,
+            landing_east_m: east,
+            landing_distance_m: north.zip(east).map(|(n, e)| n.hypot(e)),
+        })
+    }
+
+    /// Offline without a board: let the host command the deployment at apogee.
+    pub fn deploy_at_apogee(&mut self) {
+        self.recovery.deploy_at_apogee = true;
+    }
+
     /// Set the commanded fin deflections and TVC angles for the next steps; the actuators
     /// move toward them as the flight steps.
     pub fn command(&mut self, c: &Commands) -> Commands {
@@ -540,6 +637,7 @@ impl Flight {
                 fin_delta_rad: a.delta_rad,
                 tvc_pitch_rad: cmd.tvc_pitch_rad,
                 tvc_yaw_rad: cmd.tvc_yaw_rad,
+                canopy_ejection_t_s: self.recovery.ejection_t_s,
             }
         };
         let model = &self.model;
@@ -597,6 +695,7 @@ impl Flight {
             fin_delta_rad: self.actuators.delta_rad,
             tvc_pitch_rad: cmd.tvc_pitch_rad,
             tvc_yaw_rad: cmd.tvc_yaw_rad,
+            canopy_ejection_t_s: self.recovery.ejection_t_s,
         };
     }
 
@@ -696,6 +795,19 @@ impl Flight {
             self.stats.apogee_msl_m = alt.max(l0.alt_m).max(l1.alt_m);
             self.stats.apogee_t_s = t0 + f * h;
             self.push_event(EventKind::Apogee, t0 + f * h);
+            if self.recovery.deploy_at_apogee {
+                self.command_deploy(t0 + f * h);
+            }
+        }
+        // The canopy leaves the head (its drag is in the next steps' derivatives).
+        if let (false, Some(t_ej)) = (self.recovery.ejected, self.recovery.ejection_t_s) {
+            if t1 >= t_ej && self.mode != Mode::Landed {
+                self.recovery.ejected = true;
+                self.push_event(EventKind::Deploy, t_ej.max(t0));
+                self.recovery.ejection_alt_m = l1.alt_m;
+                self.recovery.ejection_airspeed_mps = l1.airspeed_mps;
+                self.recovery.ejection_speed_mps = l1.v_ned_mps.norm();
+            }
         }
         // Ground contact ends the flight.
         if self.mode == Mode::Free
@@ -709,6 +821,7 @@ impl Flight {
             self.stats.impact_speed_mps = l1.v_ned_mps.norm();
             self.stats.impact_lat_rad = l1.lat_rad;
             self.stats.impact_lon_rad = l1.lon_rad;
+            self.recovery.touchdown_descent_rate_mps = l1.v_ned_mps.z;
             self.mode = Mode::Landed;
         }
         let _ = x0;

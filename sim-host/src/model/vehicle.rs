@@ -6,6 +6,7 @@
 use super::aero::{Aero, AeroConfig};
 use super::fins::{Fins, FinsConfig};
 use super::propulsion::{MassProps, PropState, Propulsion, PropulsionConfig};
+use super::recovery::{Recovery, RecoveryConfig};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -28,6 +29,9 @@ pub struct VehicleConfig {
     pub fins: Option<FinsConfig>,
     #[serde(default)]
     pub tvc: Option<TvcConfig>,
+    /// `[recovery]`: the parachute (model/recovery.rs); without it the vehicle falls freely.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recovery: Option<RecoveryConfig>,
     /// Sensor error models for HIL runs; the model does not read them (see `sensors`).
     #[serde(default)]
     pub sensors: Option<toml::Value>,
@@ -103,6 +107,8 @@ pub struct Vehicle {
     pub aero: Aero,
     pub fins: Option<Fins>,
     pub tvc: Option<Tvc>,
+    /// The parachute, if the vehicle carries one.
+    pub recovery: Option<Recovery>,
     /// The vehicle file's `[sensors]` table, passed through unread.
     pub sensors: Option<toml::Value>,
 }
@@ -418,6 +424,12 @@ impl Vehicle {
             }
             None => None,
         };
+        let recovery = match &cfg.recovery {
+            Some(r) => Some(
+                Recovery::from_config(r, s.length_m).map_err(|e| ("recovery".to_string(), e))?,
+            ),
+            None => None,
+        };
         Ok(Vehicle {
             name: cfg.name.clone(),
             description: cfg.description.clone(),
@@ -437,6 +449,7 @@ impl Vehicle {
             aero,
             fins,
             tvc,
+            recovery,
             sensors: cfg.sensors.clone(),
         })
     }
