@@ -48,12 +48,7 @@ fn assert_all_answered(r: &HostRun, b: &Summary, what: &str) {
 }
 
 fn event(r: &HostRun, name: &str) -> Option<f64> {
-    r.summary["flight"]["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|e| e["name"] == name)
-        .and_then(|e| e["t_s"].as_f64())
+    r.event(name)
 }
 
 /// The whole flight, pad to impact, lockstep over a pty: every one of its ~6 500 frames is

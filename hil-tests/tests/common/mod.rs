@@ -106,6 +106,8 @@ pub fn run_args(
         lockstep_timeout_ms: 5000,
         no_rt: true,
         out: None,
+        faults: None,
+        capture: None,
         quiet: true,
         json: false,
     }
@@ -119,6 +121,15 @@ pub struct HostRun {
 }
 
 impl HostRun {
+    /// The time of a flight event (`flight.events`) of the summary.
+    pub fn event(&self, name: &str) -> Option<f64> {
+        self.summary["flight"]["events"]
+            .as_array()?
+            .iter()
+            .find(|e| e["name"] == name)
+            .and_then(|e| e["t_s"].as_f64())
+    }
+
     pub fn n(&self, key: &str) -> u64 {
         self.summary[key]
             .as_u64()

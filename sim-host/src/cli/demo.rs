@@ -131,6 +131,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         lockstep_timeout_ms: 1000,
         no_rt: false,
         out: a.out.clone(),
+        faults: None,
+        capture: None,
         quiet: a.quiet,
         json: a.json,
     };

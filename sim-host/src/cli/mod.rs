@@ -2,10 +2,12 @@
 //! `--json` prints one JSON object on stdout instead of text, `--out FILE` names a file,
 //! `--out-dir DIR` a folder. Errors go to stderr with exit code 1 (2 for usage errors).
 pub mod atmosphere;
+pub mod capture;
 pub mod demo;
 pub mod diagnose;
 pub mod flightlog;
 pub mod gravity;
+pub mod replay_log;
 pub mod run;
 pub mod simulate;
 pub mod synth;
@@ -47,6 +49,10 @@ pub enum Command {
     DiagnoseBench(diagnose::BenchArgs),
     /// Fit named vehicle-file parameters to a recorded flight; write the calibrated file.
     Calibrate(diagnose::CalibrateArgs),
+    /// Decode a link capture (`run --capture`) into a table, or play its board side back.
+    ReplayCapture(capture::Args),
+    /// Feed a recorded flight's sensor streams to the board, open loop; record its commands.
+    ReplayLog(replay_log::Args),
 }
 
 /// Run the CLI and map errors to exit codes.
@@ -63,6 +69,8 @@ pub fn main() -> ExitCode {
         Command::Diagnose(a) => diagnose::run(&a),
         Command::DiagnoseBench(a) => diagnose::run_bench_cmd(&a),
         Command::Calibrate(a) => diagnose::run_calibrate(&a),
+        Command::ReplayCapture(a) => capture::run(&a),
+        Command::ReplayLog(a) => replay_log::run(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

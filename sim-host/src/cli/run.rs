@@ -70,6 +70,13 @@ pub struct Args {
     /// Write the run log (CSV) here.
     #[arg(long)]
     pub out: Option<String>,
+    /// Scripted faults (TOML, docs/bench-features.md): stuck fin, sensor freeze, dropout,
+    /// saturation, noise burst or bias step, link outage, corrupted bytes, added latency.
+    #[arg(long, value_name = "FILE")]
+    pub faults: Option<String>,
+    /// Record every byte on the link, both directions, with timestamps (docs/bench-features.md).
+    #[arg(long, value_name = "FILE")]
+    pub capture: Option<String>,
     /// No live status line.
     #[arg(long)]
     pub quiet: bool,
@@ -116,7 +123,22 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
     if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
         anyhow::bail!("--duration-s must be > 0");
     }
-    let (flight, site) = build_flight(&a.vehicle, a.site.as_deref())?;
+    let (mut flight, site) = build_flight(&a.vehicle, a.site.as_deref())?;
+    if a.link.is_none() {
+        // No board: the host deploys the parachute at apogee, as `simulate` does.
+        flight.deploy_at_apogee();
+    }
+    let faults = match &a.faults {
+        Some(p) => {
+            let t = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read the faults file {p}"))?;
+            crate::hil::faults::FaultSchedule::from_toml(&t, p).map_err(anyhow::Error::msg)?
+        }
+        None => Default::default(),
+    };
+    if a.capture.is_some() && a.link.is_none() {
+        anyhow::bail!("--capture records the link's bytes: it needs --link");
+    }
     let scfg = sensors_config(
         a.sensors.as_deref(),
         flight.model.vehicle.sensors.as_ref(),
@@ -142,7 +164,10 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
     let log = match &a.out {
         Some(p) => {
             let f = std::fs::File::create(p).with_context(|| format!("cannot create {p}"))?;
-            Some(RunLog::new(std::io::BufWriter::new(f))?)
+            Some(RunLog::with_fault_column(
+                std::io::BufWriter::new(f),
+                !faults.is_empty(),
+            )?)
         }
         None => None,
     };
@@ -173,6 +198,7 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
         cpu_plan: (!a.no_rt && a.mode != ModeArg::Lockstep)
             .then(crate::hil::clock::CpuPlan::current)
             .flatten(),
+        faults,
     };
     let truth_every_frames = (a.frame_rate_hz / 50).max(1);
     Ok((
@@ -187,6 +213,7 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
             status_line: !a.quiet && !a.json,
             max_fin_rad,
             truth_every_frames,
+            capture: a.capture.clone(),
         },
         site,
     ))
@@ -233,7 +260,30 @@ pub fn run_summary(r: &RunResult, site: &SiteConfig, a: &Args) -> serde_json::Va
         "board_heartbeats": r.receiver.as_ref().map(|x| x.board_heartbeats),
         "stopped_by_timeout": p.stopped_by_timeout,
         "flight": summary_json(&p.flight, site),
+        "faults": faults_json(p),
+        "board_events": p.board.events().iter().map(|(t, k)| json!({"t_s": t, "event": k})).collect::<Vec<_>>(),
+        "capture": r.capture.as_ref().map(|c| match c {
+            Ok((lines, lost)) => json!({"file": a.capture, "chunks": lines, "lost_chunks": lost}),
+            Err(e) => json!({"file": a.capture, "error": e}),
+        }),
     })
+}
+
+/// Each scripted fault: what, when it started and ended, how often it acted.
+fn faults_json(p: &crate::hil::session::PhysicsReport) -> serde_json::Value {
+    p.faults
+        .faults()
+        .map(|f| {
+            json!({
+                "name": f.name(),
+                "kind": f.kind,
+                "started_s": f.started_s,
+                "ended_s": f.ended_s,
+                "hits": f.hits,
+            })
+        })
+        .collect::<Vec<_>>()
+        .into()
 }
 
 /// Print the summary (text or JSON) and turn a timeout stop into an error.
@@ -241,6 +291,9 @@ pub fn report(r: &RunResult, site: &SiteConfig, a: &Args) -> anyhow::Result<()> 
     let s = run_summary(r, site, a);
     if let Some(e) = &r.log_error {
         anyhow::bail!("writing the run log: {e}");
+    }
+    if let Some(Err(e)) = &r.capture {
+        anyhow::bail!("--capture: {e}");
     }
     if a.json {
         super::print_json(&s)?;
@@ -292,8 +345,49 @@ pub fn report(r: &RunResult, site: &SiteConfig, a: &Args) -> anyhow::Result<()> 
             f(&fl["apogee_time_s"]),
             f(&fl["max_speed_mps"])
         );
+        if let Some(rec) = r.physics.flight.recovery_report() {
+            println!("  recovery: {}", super::simulate::recovery_text(&rec));
+        }
+        for f in r.physics.faults.faults() {
+            let t = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.3} s"));
+            println!(
+                "  fault {:<24} started {}, ended {}, acted {} times",
+                f.name(),
+                t(f.started_s),
+                t(f.ended_s),
+                f.hits
+            );
+        }
+        if !r.physics.faults.is_empty() || !r.physics.board.events().is_empty() {
+            let ev: Vec<String> = r
+                .physics
+                .board
+                .events()
+                .iter()
+                .map(|(t, k)| {
+                    format!(
+                        "{} at {t:.3} s",
+                        serde_json::to_value(k)
+                            .ok()
+                            .and_then(|v| v.as_str().map(str::to_string))
+                            .unwrap_or_default()
+                    )
+                })
+                .collect();
+            println!(
+                "  board: {}",
+                if ev.is_empty() {
+                    "no status change".to_string()
+                } else {
+                    ev.join(", ")
+                }
+            );
+        }
         if let Some(p) = &a.out {
             println!("  run log: {p} ({} rows)", r.log_rows);
+        }
+        if let (Some(p), Some(Ok((n, lost)))) = (&a.capture, &r.capture) {
+            println!("  capture: {p} ({n} chunks, {lost} lost)");
         }
     }
     if let Some(msg) = &r.physics.stopped_by_timeout {

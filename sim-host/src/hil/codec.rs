@@ -39,7 +39,7 @@ impl Encoder for PostcardEncoder {
     }
     fn encode(&mut self, item: &Outgoing, out: &mut Vec<u8>) {
         match item {
-            Outgoing::Frame(f) => push_frame(&Message::SensorFrame(*f), out),
+            Outgoing::Frame(f) | Outgoing::Corrupt(f) => push_frame(&Message::SensorFrame(*f), out),
             // Ground truth has no postcard message; the dashboard gets it from the log side.
             Outgoing::Truth(_) => {}
         }

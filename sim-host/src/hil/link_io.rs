@@ -176,10 +176,15 @@ impl Sender {
         self.buf.clear();
         let mut frames = 0;
         for item in items {
+            let at = self.buf.len();
             self.enc.encode(item, &mut self.buf);
-            if let Outgoing::Frame(f) = item {
+            if let Outgoing::Frame(f) | Outgoing::Corrupt(f) = item {
                 self.sent.record(f.seq, f.time_us, now_ns());
                 frames += 1;
+            }
+            if let Outgoing::Corrupt(f) = item {
+                // The scripted `corrupt_bytes` fault: one bit of this frame flipped.
+                super::faults::flip_bit(&mut self.buf[at..], u64::from(f.seq));
             }
         }
         if self.write_buf() {
@@ -271,6 +276,8 @@ pub struct Receiver {
     sent: Arc<SentFrames>,
     counters: Arc<LinkCounters>,
     last_seq: Option<u32>,
+    /// Byte chunks read while a to-host corruption was on.
+    chunks: u64,
     pub report: ReceiverReport,
 }
 
@@ -288,6 +295,7 @@ impl Receiver {
             sent,
             counters,
             last_seq: None,
+            chunks: 0,
             report: ReceiverReport::default(),
         }
     }
@@ -311,6 +319,15 @@ impl Receiver {
         self.counters
             .bytes_received
             .fetch_add(n as u64, Ordering::Relaxed);
+        let every = self.counters.rx_corrupt_every.load(Ordering::Relaxed);
+        if every > 0 {
+            // The scripted `corrupt_bytes` fault toward the host.
+            self.chunks += 1;
+            if self.chunks.is_multiple_of(every) {
+                super::faults::flip_bit(&mut self.buf[..n], self.chunks);
+                self.counters.rx_corrupted.fetch_add(1, Ordering::Relaxed);
+            }
+        }
         let mut got = 0;
         let (sent, counters, report, last_seq) = (
             &self.sent,

@@ -53,7 +53,7 @@ impl Encoder for MavEncoder {
     }
     fn encode(&mut self, item: &Outgoing, out: &mut Vec<u8>) {
         match item {
-            Outgoing::Frame(f) => self.push(
+            Outgoing::Frame(f) | Outgoing::Corrupt(f) => self.push(
                 &MavMessage::HIL_SENSOR(pm::sensor_frame_to_hil_sensor(f)),
                 out,
             ),

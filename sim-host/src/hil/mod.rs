@@ -12,8 +12,10 @@
 //!
 //! That is realtime. In lockstep there are no link threads: the physics thread writes each
 //! frame and reads its answer itself (`PhysicsPorts::direct`), since it waits for it anyway.
+pub mod capture;
 pub mod clock;
 pub mod codec;
+pub mod faults;
 pub mod link_io;
 pub mod mavcodec;
 pub mod runlog;
@@ -50,6 +52,8 @@ pub struct RunSetup {
     pub max_fin_rad: f32,
     /// Send HIL_STATE_QUATERNION every this many frames (MAVLink; 0 = never).
     pub truth_every_frames: u64,
+    /// Record every link byte here (`--capture FILE`, hil/capture.rs).
+    pub capture: Option<String>,
 }
 
 /// A counter snapshot.
@@ -96,6 +100,8 @@ pub struct RunResult {
     pub counters: CounterSnapshot,
     pub log_rows: u64,
     pub log_error: Option<String>,
+    /// `--capture`: the lines written and the chunks lost (a full ring), or the error.
+    pub capture: Option<Result<(u64, u64), String>>,
 }
 
 const LOG_QUEUE: usize = 32_768;
@@ -147,7 +153,9 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
         status_line,
         max_fin_rad,
         truth_every_frames,
+        capture,
     } = setup;
+    let mut capture_run = None;
     let counters = Arc::new(LinkCounters::default());
     let physics_thread: Arc<OnceLock<std::thread::Thread>> = Arc::new(OnceLock::new());
     let sent = Arc::new(SentFrames::default());
@@ -167,6 +175,19 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
     if let Some(spec) = &link {
         let (tx, rx) = protocol::link::open(spec)
             .map_err(|e| anyhow::anyhow!("cannot open link {spec}: {e}"))?;
+        let (tx, rx) = match &capture {
+            Some(path) => {
+                let name = if protocol == ProtocolKind::Mavlink {
+                    "mavlink"
+                } else {
+                    "postcard"
+                };
+                let (pair, c) = capture::start(path, name, &spec.to_string(), tx, rx)?;
+                capture_run = Some(c);
+                pair
+            }
+            None => (tx, rx),
+        };
         let (enc, dec) = codec::split(protocol, max_fin_rad);
         let hello = protocol::Hello {
             protocol_version: protocol::PROTOCOL_VERSION,
@@ -326,11 +347,18 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
     let receiver = receiver_handle
         .and_then(|h| h.join().ok())
         .or_else(|| physics.receiver.take());
+    // The link halves are gone (their threads joined, or with the physics report): the
+    // capture has every byte.
+    let capture = capture_run.map(|c| {
+        let lost = c.counters.lost_chunks.load(Ordering::Relaxed);
+        c.finish().map(|n| (n, lost)).map_err(|e| e.to_string())
+    });
     Ok(RunResult {
         physics,
         receiver,
         counters: CounterSnapshot::of(&counters),
         log_rows,
         log_error,
+        capture,
     })
 }

@@ -35,6 +35,8 @@ pub struct RunLog<W: Write> {
     out: W,
     line: String,
     pub rows: u64,
+    /// A `fault_mask` column after `tick_lateness_us` (a run with `--faults`).
+    faults: bool,
 }
 
 fn push_opt(line: &mut String, v: Option<f64>) {
@@ -45,13 +47,26 @@ fn push_opt(line: &mut String, v: Option<f64>) {
 }
 
 impl<W: Write> RunLog<W> {
-    pub fn new(mut out: W) -> std::io::Result<Self> {
+    pub fn new(out: W) -> std::io::Result<Self> {
+        Self::with_fault_column(out, false)
+    }
+
+    /// With `faults`, a `fault_mask` column (bit i set while scripted fault i is active)
+    /// follows `tick_lateness_us`; without, the columns are exactly [`SENSOR_COLUMNS`].
+    pub fn with_fault_column(mut out: W, faults: bool) -> std::io::Result<Self> {
         let truth: Vec<String> = COLUMNS.iter().map(|c| format!("truth_{c}")).collect();
-        writeln!(out, "{},{}", SENSOR_COLUMNS.join(","), truth.join(","))?;
+        let extra = if faults { ",fault_mask" } else { "" };
+        writeln!(
+            out,
+            "{}{extra},{}",
+            SENSOR_COLUMNS.join(","),
+            truth.join(",")
+        )?;
         Ok(RunLog {
             out,
             line: String::with_capacity(4096),
             rows: 0,
+            faults,
         })
     }
 
@@ -85,6 +100,9 @@ impl<W: Write> RunLog<W> {
         }
         push_number(l, r.lateness_us);
         l.push(',');
+        if self.faults {
+            l.push_str(&format!("{},", r.faults_active));
+        }
         push_record(l, &r.truth);
         writeln!(self.out, "{l}")?;
         self.rows += 1;

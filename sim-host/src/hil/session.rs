@@ -10,6 +10,7 @@
 //! timeout), without the two hand-offs through the link threads; the answers applied, and so
 //! the bits of the flight, are the same either way.
 use super::clock::{Clock, MonotonicClock, Ticker};
+use super::faults::{BoardWatch, FaultSchedule};
 use super::link_io::{Receiver, ReceiverReport, Sender};
 use super::stats::Histogram;
 use crate::model::sequence::{Commands, Sequence};
@@ -50,6 +51,8 @@ pub struct RunConfig {
     pub after_impact_s: f64,
     /// Realtime: where the physics and link threads run (None: wherever the kernel likes).
     pub cpu_plan: Option<super::clock::CpuPlan>,
+    /// Scripted faults (`--faults FILE`), checked before the flight; empty: none.
+    pub faults: FaultSchedule,
 }
 
 impl Default for RunConfig {
@@ -64,6 +67,7 @@ impl Default for RunConfig {
             realtime_priority: true,
             after_impact_s: 0.5,
             cpu_plan: None,
+            faults: FaultSchedule::default(),
         }
     }
 }
@@ -74,6 +78,8 @@ pub enum Outgoing {
     Frame(SensorFrame),
     /// Ground truth for MAVLink's HIL_STATE_QUATERNION (lower rate).
     Truth(protocol::mavlink::TruthState),
+    /// A sensor frame to send with one bit flipped (the `corrupt_bytes` fault).
+    Corrupt(SensorFrame),
 }
 
 /// Link receiver -> physics thread: a decoded fin command and when it arrived.
@@ -93,6 +99,8 @@ pub struct RunRecord {
     pub cmd: Option<FinCommand>,
     /// Lateness of this tick against its deadline (realtime), us.
     pub lateness_us: f64,
+    /// Bit i set while scripted fault i is active.
+    pub faults_active: u32,
 }
 
 /// Counters shared between the threads (atomics only).
@@ -115,6 +123,10 @@ pub struct LinkCounters {
     pub board_hello_version: AtomicU64,
     /// Set when the physics starts: no more Hello resends after it (a Hello resets a board).
     pub flight_started: AtomicBool,
+    /// A `corrupt_bytes` fault toward the host: the receiver flips a bit in every n-th byte
+    /// chunk it reads (0: off); `rx_corrupted` counts them.
+    pub rx_corrupt_every: AtomicU64,
+    pub rx_corrupted: AtomicU64,
 }
 
 /// What the physics thread reports at the end.
@@ -136,6 +148,10 @@ pub struct PhysicsReport {
     pub stopped_by_timeout: Option<String>,
     /// Lockstep: the link's receiving side ran on this thread; its report.
     pub receiver: Option<ReceiverReport>,
+    /// The scripted faults, with when each started and ended.
+    pub faults: FaultSchedule,
+    /// The board's status changes as its answers were applied.
+    pub board: BoardWatch,
 }
 
 /// The physics thread's end of the queues.
@@ -162,6 +178,36 @@ fn commands_from(cmd: &FinCommand) -> Commands {
         fin_rad: cmd.fin_rad.map(f64::from),
         tvc_pitch_rad: 0.0,
         tvc_yaw_rad: 0.0,
+    }
+}
+
+/// What the applied answers left in force.
+struct InForce {
+    last_cmd: Option<FinCommand>,
+    commands: Commands,
+    applied: u64,
+    board: BoardWatch,
+}
+
+impl InForce {
+    /// An answer arrived: through the scripted faults (which may drop or hold it back; with
+    /// none it passes), then applied.
+    fn arrive(&mut self, a: Arrived, faults: &mut FaultSchedule, flight: &mut Flight) {
+        if let Some(a) = faults.command_in(flight.t_s, a) {
+            self.apply(&a.cmd, flight);
+        }
+    }
+
+    /// Apply a board answer at run time `flight.t_s`: its fins, and its DEPLOY output (the
+    /// parachute, model/recovery.rs).
+    fn apply(&mut self, cmd: &FinCommand, flight: &mut Flight) {
+        self.last_cmd = Some(*cmd);
+        self.commands = commands_from(cmd);
+        self.applied += 1;
+        self.board.observe(flight.t_s, cmd.flags);
+        if cmd.flags & protocol::status::DEPLOY != 0 {
+            flight.command_deploy(flight.t_s);
+        }
     }
 }
 
@@ -268,9 +314,14 @@ pub fn physics_loop(
     let n_steps = (cfg.duration_s * rate as f64).round() as u64;
     let mut jitter = Histogram::new();
     let mut late_ticks = 0u64;
-    let mut commands = Commands::default();
-    let mut last_cmd: Option<FinCommand> = None;
-    let mut commands_applied = 0u64;
+    let mut now = InForce {
+        last_cmd: None,
+        commands: Commands::default(),
+        applied: 0,
+        board: BoardWatch::default(),
+    };
+    let mut faults = cfg.faults.clone();
+    let scripted = !faults.is_empty();
     let mut seq: u32 = 0;
     let mut frames = 0u64;
     let mut stopped_by_timeout = None;
@@ -294,21 +345,37 @@ pub fn physics_loop(
         // The newest command in force (zero-order hold until the next one).
         // (In lockstep the wait below applies exactly the answer to each frame; a late
         // answer left in the queue is counted stale there, never applied here.)
+        let faulty = scripted && faults.update(flight.t_s, &flight, &now.board);
+        if scripted {
+            counters
+                .rx_corrupt_every
+                .store(faults.rx_corrupt_every(), Ordering::Relaxed);
+            while let Some(a) = faults.due(flight.t_s) {
+                now.apply(&a.cmd, &mut flight);
+            }
+        }
         if let Some(rx) = ports.cmd_in.as_mut().filter(|_| cfg.pace == Pace::Realtime) {
             while let Ok(a) = rx.pop() {
-                last_cmd = Some(a.cmd);
-                commands = commands_from(&a.cmd);
-                commands_applied += 1;
+                now.arrive(a, &mut faults, &mut flight);
             }
         } else if let HostCommands::Sequence(s) = host {
-            commands = s.sample(flight.t_s);
+            now.commands = s.sample(flight.t_s);
         }
-        flight.step_rk4(h, &commands);
+        if faulty {
+            let mut stuck = now.commands;
+            faults.fins(&mut stuck.fin_rad);
+            flight.step_rk4(h, &stuck);
+        } else {
+            flight.step_rk4(h, &now.commands);
+        }
         k += 1;
         flight.t_s = k as f64 * h; // the clock never drifts
                                    // Sensors run at their own rates on every physics tick; a frame carries every
                                    // sample that fell due since the previous frame (the `fresh` bits).
-        let tick_sample = sensors.sample(&Truth::from_flight_loads(&flight, &flight.loads));
+        let mut tick_sample = sensors.sample(&Truth::from_flight_loads(&flight, &flight.loads));
+        if faulty {
+            faults.sensor(&mut tick_sample);
+        }
         merge(&mut pending, &tick_sample);
         if k.is_multiple_of(frame_every) {
             let sample = pending;
@@ -322,20 +389,31 @@ pub fn physics_loop(
             };
             let frame = frame_of(seq, &sample);
             let with_truth = truth_every_frames > 0 && frames.is_multiple_of(truth_every_frames);
-            if let Some((tx, _)) = ports.direct.as_mut() {
+            // Scripted link faults: a frame held back (outage) or sent with a flipped bit.
+            let (send, corrupt) = if faulty {
+                faults.frame_out()
+            } else {
+                (true, false)
+            };
+            let item = if corrupt {
+                Outgoing::Corrupt(frame)
+            } else {
+                Outgoing::Frame(frame)
+            };
+            if let Some((tx, _)) = ports.direct.as_mut().filter(|_| send) {
                 // Lockstep: the frame and its ground truth in one write.
                 if with_truth {
                     tx.send_items(&[
-                        Outgoing::Frame(frame),
+                        item,
                         Outgoing::Truth(super::mavcodec::truth_of(&flight.observe())),
                     ]);
                 } else {
-                    tx.send_items(&[Outgoing::Frame(frame)]);
+                    tx.send_items(&[item]);
                 }
                 tx.poll_heartbeat(clock.now_ns());
             }
-            if let Some(out) = ports.out.as_mut() {
-                if out.push(Outgoing::Frame(frame)).is_err() {
+            if let Some(out) = ports.out.as_mut().filter(|_| send) {
+                if out.push(item).is_err() {
                     counters.tx_overflow.fetch_add(1, Ordering::Relaxed);
                 }
                 if with_truth
@@ -356,8 +434,9 @@ pub fn physics_loop(
                     seq,
                     sample,
                     truth: flight.observe(),
-                    cmd: last_cmd,
+                    cmd: now.last_cmd,
                     lateness_us: lateness_ns as f64 / 1000.0,
+                    faults_active: if scripted { faults.active_mask() } else { 0 },
                 };
                 if log.push(rec).is_err() {
                     counters.log_overflow.fetch_add(1, Ordering::Relaxed);
@@ -365,7 +444,17 @@ pub fn physics_loop(
             }
             frames += 1;
             // Lockstep: wait for the command answering this frame.
-            if cfg.pace == Pace::Lockstep {
+            // (A frame the fault held back, or whose answer an outage takes, is not waited for:
+            // whatever the board sends meanwhile, e.g. its failsafe command, is taken as it
+            // comes.)
+            let expect_answer = send && !(faulty && faults.drops_answers());
+            if cfg.pace == Pace::Lockstep && !expect_answer {
+                if let Some((_, rx)) = ports.direct.as_mut() {
+                    rx.poll(Duration::from_micros(1), &mut |a| {
+                        now.arrive(a, &mut faults, &mut flight)
+                    });
+                }
+            } else if cfg.pace == Pace::Lockstep {
                 if let Some((_, rx)) = ports.direct.as_mut() {
                     let t_wait = clock.now_ns();
                     let limit = cfg.lockstep_timeout.as_nanos() as u64;
@@ -382,9 +471,7 @@ pub fn physics_loop(
                             &mut |a| {
                                 if a.cmd.seq == seq {
                                     answered = true;
-                                    last_cmd = Some(a.cmd);
-                                    commands = commands_from(&a.cmd);
-                                    commands_applied += 1;
+                                    now.arrive(a, &mut faults, &mut flight);
                                 } else {
                                     counters.stale_commands.fetch_add(1, Ordering::Relaxed);
                                 }
@@ -433,11 +520,13 @@ pub fn physics_loop(
         sim_time_s: flight.t_s,
         wall_time_s: wall as f64 * 1e-9,
         frames,
-        commands_applied,
+        commands_applied: now.applied,
         realtime_priority,
         tuning,
         stopped_by_timeout,
         receiver: ports.direct.map(|(_, rx)| rx.report),
         flight,
+        faults,
+        board: now.board,
     }
 }
