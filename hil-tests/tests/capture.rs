@@ -66,7 +66,11 @@ fn the_capture_holds_every_byte_and_decodes_to_the_run(p: ProtocolKind) {
         n(Dir::HostToBoard, "error") + n(Dir::BoardToHost, "error"),
         0
     );
-    assert!(n(Dir::BoardToHost, "heartbeat") >= 1, "{what}");
+    assert_eq!(
+        n(Dir::BoardToHost, "heartbeat"),
+        r.n("board_heartbeats"),
+        "{what}"
+    );
     if p == ProtocolKind::Postcard {
         assert!(n(Dir::HostToBoard, "hello") >= 1 && n(Dir::BoardToHost, "hello") >= 1);
     }
