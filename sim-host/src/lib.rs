@@ -6,8 +6,10 @@
 //!   `vehicles`), and the CSV writer of flight logs.
 //! - [`sensors`]: accelerometer, gyro, magnetometer and barometer synthesis from the model's
 //!   truth, with their error models, for the real-time loop.
+pub mod analysis;
 pub mod cli;
 pub mod gap;
 pub mod hil;
 pub mod model;
+pub mod plotting;
 pub mod sensors;

@@ -185,6 +185,7 @@ fn run_case(case: u32) -> MaxErr {
             friction_coefficient: 0.0,
         },
         ground_alt_m: -1e9,
+        hold: Default::default(),
     };
     let (h0, v_ned, euler, rates_dps): (f64, [f64; 3], [f64; 3], [f64; 3]) = match case {
         1 | 6 | 7 | 8 => (30_000.0, [0.0; 3], [0.0; 3], [0.0; 3]),

@@ -33,6 +33,7 @@ fn model(vehicle: Vehicle, planet: Planet) -> Model {
             friction_coefficient: 0.0,
         },
         ground_alt_m: -1e12,
+        hold: Default::default(),
     }
 }
 

@@ -6,7 +6,10 @@ pub mod demo;
 pub mod diagnose;
 pub mod flightlog;
 pub mod gravity;
+pub mod linearize;
+pub mod montecarlo;
 pub mod run;
+pub mod sensitivity;
 pub mod simulate;
 pub mod synth;
 pub mod vehicles;
@@ -47,6 +50,12 @@ pub enum Command {
     DiagnoseBench(diagnose::BenchArgs),
     /// Fit named vehicle-file parameters to a recorded flight; write the calibrated file.
     Calibrate(diagnose::CalibrateArgs),
+    /// The linear model of thesis 4.4 at a trim: A, B, eigenvalues, modes, a ZOH discrete model.
+    Linearize(linearize::Args),
+    /// The poles against speed, inertia or the pitch-moment coefficient (thesis 4.4.1).
+    Sensitivity(sensitivity::Args),
+    /// Monte Carlo dispersion of apogee and landing over the vehicle's declared uncertainties.
+    Montecarlo(montecarlo::Args),
 }
 
 /// Run the CLI and map errors to exit codes.
@@ -63,6 +72,9 @@ pub fn main() -> ExitCode {
         Command::Diagnose(a) => diagnose::run(&a),
         Command::DiagnoseBench(a) => diagnose::run_bench_cmd(&a),
         Command::Calibrate(a) => diagnose::run_calibrate(&a),
+        Command::Linearize(a) => linearize::run(&a),
+        Command::Sensitivity(a) => sensitivity::run(&a),
+        Command::Montecarlo(a) => montecarlo::run(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

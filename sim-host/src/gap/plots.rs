@@ -37,6 +37,8 @@ pub fn write_residual_plots(
     } else {
         format!("after: {}", selected.join(" + "))
     };
+    // The text of the SVG is laid out with the charts' font (crate::plotting).
+    crate::plotting::ensure_font()?;
     for s in series.iter().filter(|s| !s.rows.is_empty()) {
         let path = dir.join(format!("residuals_{}.svg", s.channel.name()));
         plot_one(&path, s, phases, &after_label).map_err(|e| format!("{}: {e}", path.display()))?;

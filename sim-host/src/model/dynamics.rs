@@ -127,6 +127,17 @@ pub struct Rail {
     pub friction_coefficient: f64,
 }
 
+/// Conditions held fixed for a linearisation (thesis 4.3: "the thrust was set equal to
+/// dragging forces and velocity is maintained at a constant value. The variations in air
+/// density were also neglected"). The default holds nothing: the flight model as it is.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Hold {
+    /// Thrust held at this value and the propellant state frozen (its derivative zero).
+    pub thrust_n: Option<f64>,
+    /// The atmosphere taken at this geometric altitude whatever the vehicle's altitude.
+    pub atmosphere_alt_m: Option<f64>,
+}
+
 /// Vehicle + environment: everything the derivative needs.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -136,6 +147,8 @@ pub struct Model {
     pub rail: Rail,
     /// Ground altitude (geodetic, m) below which a descending vehicle has landed.
     pub ground_alt_m: f64,
+    /// Held conditions (linear analysis only; default none).
+    pub hold: Hold,
 }
 
 /// What the derivative found on the way (loads and flow), for logs and events.
@@ -223,7 +236,7 @@ impl Model {
 
         // Atmosphere at the geometric altitude; the air turns with the Earth and blows with
         // the wind, so v_air = v - omega_E x r - wind (eq. 3.50 extended).
-        let atm = ussa76(geo.alt_m);
+        let atm = ussa76(self.hold.atmosphere_alt_m.unwrap_or(geo.alt_m));
         let a_sound = speed_of_sound_or_extended_mps(&atm);
         let v_rel_eci = v_eci - omega_e.cross(&r_eci);
         let v_ned = c_ecf_to_ned * (c_eci_to_ecf * v_rel_eci);
@@ -233,7 +246,12 @@ impl Model {
         let omega_air_b = omega_b - c_eci_to_b * omega_e;
 
         // Propulsion and mass properties.
-        let pout = veh.propulsion.evaluate(t_s, &prop, atm.pressure_pa);
+        let mut pout = veh.propulsion.evaluate(t_s, &prop, atm.pressure_pa);
+        if let Some(thrust_n) = self.hold.thrust_n {
+            pout.thrust_n = thrust_n;
+            pout.d_state = [0.0; PROP_STATES];
+            pout.mass_flow_kgps = 0.0;
+        }
         let (mp, j_dot) = veh.mass_props(&prop, &pout.d_state);
         let m = mp.mass_kg;
         let x_cg = mp.cg_from_nose_m;

@@ -221,6 +221,7 @@ impl SiteConfig {
                 friction_coefficient: self.rail_friction_coefficient,
             },
             ground_alt_m: self.alt_m,
+            hold: Default::default(),
         })
     }
 

@@ -31,6 +31,10 @@ pub struct VehicleConfig {
     /// Sensor error models for HIL runs; the model does not read them (see `sensors`).
     #[serde(default)]
     pub sensors: Option<toml::Value>,
+    /// Uncertain inputs for Monte Carlo (`sim-host montecarlo`, `analysis::uncertainty`);
+    /// the model does not read them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<toml::Value>,
 }
 
 /// `[structure]`: the dry vehicle (everything but propellant, water and tank air).
