@@ -7,8 +7,11 @@ pub mod demo;
 pub mod diagnose;
 pub mod flightlog;
 pub mod gravity;
+pub mod linearize;
+pub mod montecarlo;
 pub mod replay_log;
 pub mod run;
+pub mod sensitivity;
 pub mod simulate;
 pub mod synth;
 pub mod vehicles;
@@ -53,6 +56,12 @@ pub enum Command {
     ReplayCapture(capture::Args),
     /// Feed a recorded flight's sensor streams to the board, open loop; record its commands.
     ReplayLog(replay_log::Args),
+    /// The linear model of thesis 4.4 at a trim: A, B, eigenvalues, modes, a ZOH discrete model.
+    Linearize(linearize::Args),
+    /// The poles against speed, inertia or the pitch-moment coefficient (thesis 4.4.1).
+    Sensitivity(sensitivity::Args),
+    /// Monte Carlo dispersion of apogee and landing over the vehicle's declared uncertainties.
+    Montecarlo(montecarlo::Args),
 }
 
 /// Run the CLI and map errors to exit codes.
@@ -71,6 +80,9 @@ pub fn main() -> ExitCode {
         Command::Calibrate(a) => diagnose::run_calibrate(&a),
         Command::ReplayCapture(a) => capture::run(&a),
         Command::ReplayLog(a) => replay_log::run(&a),
+        Command::Linearize(a) => linearize::run(&a),
+        Command::Sensitivity(a) => sensitivity::run(&a),
+        Command::Montecarlo(a) => montecarlo::run(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
