@@ -11,3 +11,4 @@ pub mod gap;
 pub mod hil;
 pub mod model;
 pub mod sensors;
+pub mod views;

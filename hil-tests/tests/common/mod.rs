@@ -108,6 +108,7 @@ pub fn run_args(
         out: None,
         quiet: true,
         json: false,
+        views: Default::default(),
     }
 }
 

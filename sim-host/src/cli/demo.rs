@@ -47,6 +47,8 @@ pub struct Args {
     pub quiet: bool,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub views: crate::views::dashboard::DashboardArgs,
 }
 
 /// Run the board emulator on `master` (one end of a pty pair) in a thread while `host` runs;
@@ -133,14 +135,18 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         out: a.out.clone(),
         quiet: a.quiet,
         json: a.json,
+        views: a.views.clone(),
     };
     let emu_cpus = (a.mode != ModeArg::Lockstep)
         .then(hil::clock::CpuPlan::current)
         .flatten()
         .map(|p| p.others);
     let (result, board_summary) = with_emulator_on_pty_pinned(master, &emu_cfg, emu_cpus, || {
-        let (setup_v, site) = setup(&run_args)?;
-        Ok((hil::run(setup_v)?, site))
+        let (mut setup_v, site) = setup(&run_args)?;
+        let dash = super::run::start_dashboard(&run_args, &mut setup_v)?;
+        let r = hil::run(setup_v);
+        run_args.views.hold(dash);
+        Ok((r?, site))
     })?;
     drop(slave);
     let (result, site) = result?;

@@ -6,10 +6,12 @@ pub mod demo;
 pub mod diagnose;
 pub mod flightlog;
 pub mod gravity;
+pub mod report;
 pub mod run;
 pub mod simulate;
 pub mod synth;
 pub mod vehicles;
+pub mod view;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -47,6 +49,10 @@ pub enum Command {
     DiagnoseBench(diagnose::BenchArgs),
     /// Fit named vehicle-file parameters to a recorded flight; write the calibrated file.
     Calibrate(diagnose::CalibrateArgs),
+    /// Serve the dashboard's page for a recorded or simulated flight, with a time slider.
+    View(view::Args),
+    /// Write PNG and SVG plots of a flight, a HIL run or a diagnosis, and an HTML page.
+    Report(report::Args),
 }
 
 /// Run the CLI and map errors to exit codes.
@@ -63,6 +69,8 @@ pub fn main() -> ExitCode {
         Command::Diagnose(a) => diagnose::run(&a),
         Command::DiagnoseBench(a) => diagnose::run_bench_cmd(&a),
         Command::Calibrate(a) => diagnose::run_calibrate(&a),
+        Command::View(a) => view::run(&a),
+        Command::Report(a) => report::run(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,6 +7,7 @@ use crate::hil::{self, RunResult, RunSetup};
 use crate::model::sequence::Sequence;
 use crate::model::sim::SiteConfig;
 use crate::sensors::{SensorSetup, Sensors, SensorsConfig};
+use crate::views::dashboard::{Dashboard, DashboardArgs};
 use anyhow::Context;
 use protocol::link::LinkSpec;
 use serde_json::json;
@@ -75,6 +76,8 @@ pub struct Args {
     pub quiet: bool,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub views: DashboardArgs,
 }
 
 /// The sensor configuration: `--sensors FILE`, else the vehicle file's `[sensors]`, else
@@ -187,6 +190,7 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
             status_line: !a.quiet && !a.json,
             max_fin_rad,
             truth_every_frames,
+            dashboard: None,
         },
         site,
     ))
@@ -302,8 +306,25 @@ pub fn report(r: &RunResult, site: &SiteConfig, a: &Args) -> anyhow::Result<()> 
     Ok(())
 }
 
+/// Start the dashboard if asked for and hand its hub to the run.
+pub fn start_dashboard(a: &Args, setup: &mut RunSetup) -> anyhow::Result<Option<Dashboard>> {
+    let meta = json!({
+        "mode": "live",
+        "title": format!("{} ({})", a.vehicle, a.link.as_deref().unwrap_or("no board")),
+        "pace": if a.mode == ModeArg::Lockstep { "lockstep" } else { "realtime" },
+        "protocol": if a.protocol == ProtocolKind::Mavlink { "mavlink" } else { "postcard" },
+        "duration_s": a.duration_s,
+    });
+    let cpus = setup.cfg.cpu_plan.as_ref().map(|p| p.others.clone());
+    let d = a.views.start(meta, cpus)?;
+    setup.dashboard = d.as_ref().map(|d| d.hub.clone());
+    Ok(d)
+}
+
 pub fn run(a: &Args) -> anyhow::Result<()> {
-    let (setup, site) = setup(a)?;
-    let r = hil::run(setup)?;
-    report(&r, &site, a)
+    let (mut setup, site) = setup(a)?;
+    let dash = start_dashboard(a, &mut setup)?;
+    let r = hil::run(setup);
+    a.views.hold(dash);
+    report(&r?, &site, a)
 }

@@ -3,7 +3,7 @@
 //! marked (SVG, plotters), and the same numbers as CSV for a spreadsheet.
 use super::log::Channel;
 use super::residuals::Phases;
-use plotters::prelude::*;
+use crate::views::plot::{Chart, Line};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -39,7 +39,7 @@ pub fn write_residual_plots(
     };
     for s in series.iter().filter(|s| !s.rows.is_empty()) {
         let path = dir.join(format!("residuals_{}.svg", s.channel.name()));
-        plot_one(&path, s, phases, &after_label).map_err(|e| format!("{}: {e}", path.display()))?;
+        plot_one(&path, s, phases, &after_label)?;
         files.push(path.display().to_string());
     }
     Ok(files)
@@ -50,73 +50,33 @@ fn plot_one(
     s: &ChannelSeries,
     phases: &Phases,
     after_label: &str,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let (t0, t1) = s
-        .rows
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
-            (a.min(r.0), b.max(r.0))
-        });
-    let ymax = s
-        .rows
-        .iter()
-        .map(|r| r.2.abs().max(r.3.abs()))
-        .fold(0.0f64, f64::max)
-        .max(1e-9)
-        * 1.1;
-    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
+) -> Result<(), String> {
+    let chart = Chart {
+        markers: [
+            ("rail exit", phases.rail_exit_s),
+            ("water out", phases.water_out_s),
+            ("thrust end", phases.air_pulse_end_s),
+            ("apogee", phases.apogee_s),
+        ]
+        .into_iter()
+        .map(|(n, t)| (n.to_string(), t))
+        .collect(),
+        y_symmetric: true,
+        ..Chart::new(
             format!("{} residual (log - model)", s.channel.name()),
-            ("sans-serif", 18),
+            "time since launch (s)",
+            s.channel.name(),
         )
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(64)
-        .build_cartesian_2d(t0..t1.max(t0 + 1e-3), -ymax..ymax)?;
-    chart
-        .configure_mesh()
-        .x_desc("time since launch (s)")
-        .y_desc(s.channel.name())
-        .draw()?;
-    for (name, t) in [
-        ("rail exit", phases.rail_exit_s),
-        ("water out", phases.water_out_s),
-        ("thrust end", phases.air_pulse_end_s),
-        ("apogee", phases.apogee_s),
-    ] {
-        if t > t0 && t < t1 {
-            chart.draw_series(LineSeries::new(
-                [(t, -ymax), (t, ymax)],
-                BLACK.mix(0.3).stroke_width(1),
-            ))?;
-            chart.draw_series(std::iter::once(Text::new(
-                name,
-                (t, ymax * 0.92),
-                ("sans-serif", 11),
-            )))?;
-        }
     }
-    chart
-        .draw_series(LineSeries::new(
-            s.rows.iter().map(|r| (r.0, r.2)),
-            RED.mix(0.8),
-        ))?
-        .label("before: nominal model")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], RED));
-    chart
-        .draw_series(LineSeries::new(
-            s.rows.iter().map(|r| (r.0, r.3)),
-            BLUE.mix(0.8),
-        ))?
-        .label(after_label.to_string())
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLUE));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+    .line(Line::new(
+        "before: nominal model",
+        0,
+        s.rows.iter().map(|r| (r.0, r.2)).collect(),
+    ))
+    .line(Line::new(
+        after_label,
+        1,
+        s.rows.iter().map(|r| (r.0, r.3)).collect(),
+    ));
+    chart.write_svg(path)
 }

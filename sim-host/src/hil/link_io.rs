@@ -350,7 +350,11 @@ impl Receiver {
                 }
                 *last_seq = Some(c.seq);
                 if let Some(t) = sent.sent_ns(c.seq) {
-                    report.latency.record_ns(now.saturating_sub(t));
+                    let ns = now.saturating_sub(t);
+                    report.latency.record_ns(ns);
+                    counters.latency_sum_ns.fetch_add(ns, Ordering::Relaxed);
+                    counters.latency_count.fetch_add(1, Ordering::Relaxed);
+                    counters.latency_max_ns.fetch_max(ns, Ordering::Relaxed);
                 }
                 counters.commands_received.fetch_add(1, Ordering::Relaxed);
                 got += 1;

@@ -6,7 +6,8 @@
 //!   take newest FinCommand  <-- SPSC --   receiver: read, decode
 //!   step the model (RK4)
 //!   sample sensors, frame   --- SPSC -->  sender: encode, write
-//!   push a run record       --- SPSC ------------------------------>  log task: RUN.csv
+//!   push a run record       --- SPSC ------------------------------>  log task: RUN.csv,
+//!                                                                        dashboard tap
 //!   atomics (t, alt)        ------------------------------------------>  status line
 //! ```
 //!
@@ -50,6 +51,8 @@ pub struct RunSetup {
     pub max_fin_rad: f32,
     /// Send HIL_STATE_QUATERNION every this many frames (MAVLink; 0 = never).
     pub truth_every_frames: u64,
+    /// The live dashboard: the log task also hands every record to its tap.
+    pub dashboard: Option<Arc<crate::views::dashboard::Hub>>,
 }
 
 /// A counter snapshot.
@@ -147,6 +150,7 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
         status_line,
         max_fin_rad,
         truth_every_frames,
+        dashboard,
     } = setup;
     let counters = Arc::new(LinkCounters::default());
     let physics_thread: Arc<OnceLock<std::thread::Thread>> = Arc::new(OnceLock::new());
@@ -156,7 +160,7 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
     let mut ports = PhysicsPorts {
         out: None,
         cmd_in: None,
-        log: log.is_some().then_some(log_p),
+        log: (log.is_some() || dashboard.is_some()).then_some(log_p),
         sender: None,
         direct: None,
         counters: counters.clone(),
@@ -271,6 +275,9 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
 
     let c_status = counters.clone();
     let c_log = counters.clone();
+    let mut tap = dashboard.map(|hub| {
+        crate::views::dashboard::Tap::new(hub, counters.clone(), cfg.pace == Pace::Realtime)
+    });
     let (log_rows, log_error) = rt.block_on(async move {
         let status = tokio::spawn(async move {
             if !status_line {
@@ -292,6 +299,9 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
         loop {
             let stopping = c_log.stop.load(Ordering::Acquire);
             while let Ok(r) = log_c.pop() {
+                if let Some(t) = tap.as_mut() {
+                    t.record(&r);
+                }
                 if let Some(l) = log.as_mut() {
                     if err.is_none() {
                         if let Err(e) = l.write(&r) {
@@ -300,10 +310,16 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
                     }
                 }
             }
+            if let Some(t) = tap.as_mut() {
+                t.publish_due();
+            }
             if stopping && log_c.is_empty() {
                 break;
             }
             tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+        }
+        if let Some(t) = tap.as_mut() {
+            t.finish();
         }
         let rows = log.as_ref().map(|l| l.rows).unwrap_or(0);
         if let Some(l) = log {

@@ -115,6 +115,11 @@ pub struct LinkCounters {
     pub board_hello_version: AtomicU64,
     /// Set when the physics starts: no more Hello resends after it (a Hello resets a board).
     pub flight_started: AtomicBool,
+    /// Frame-to-command latency so far (sum, count) and its maximum since a reader last
+    /// swapped it to 0, ns: for the live dashboard.
+    pub latency_sum_ns: AtomicU64,
+    pub latency_count: AtomicU64,
+    pub latency_max_ns: AtomicU64,
 }
 
 /// What the physics thread reports at the end.
