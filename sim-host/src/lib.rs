@@ -13,3 +13,4 @@ pub mod hil;
 pub mod model;
 pub mod plotting;
 pub mod sensors;
+pub mod views;

@@ -110,6 +110,7 @@ pub fn run_args(
         capture: None,
         quiet: true,
         json: false,
+        views: Default::default(),
     }
 }
 

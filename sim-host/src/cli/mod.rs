@@ -10,11 +10,13 @@ pub mod gravity;
 pub mod linearize;
 pub mod montecarlo;
 pub mod replay_log;
+pub mod report;
 pub mod run;
 pub mod sensitivity;
 pub mod simulate;
 pub mod synth;
 pub mod vehicles;
+pub mod view;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -62,6 +64,10 @@ pub enum Command {
     Sensitivity(sensitivity::Args),
     /// Monte Carlo dispersion of apogee and landing over the vehicle's declared uncertainties.
     Montecarlo(montecarlo::Args),
+    /// Serve the dashboard's page for a recorded or simulated flight, with a time slider.
+    View(view::Args),
+    /// Write PNG and SVG plots of a flight, a HIL run or a diagnosis, and an HTML page.
+    Report(report::Args),
 }
 
 /// Run the CLI and map errors to exit codes.
@@ -83,6 +89,8 @@ pub fn main() -> ExitCode {
         Command::Linearize(a) => linearize::run(&a),
         Command::Sensitivity(a) => sensitivity::run(&a),
         Command::Montecarlo(a) => montecarlo::run(&a),
+        Command::View(a) => view::run(&a),
+        Command::Report(a) => report::run(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

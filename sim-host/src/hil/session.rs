@@ -130,6 +130,11 @@ pub struct LinkCounters {
     /// chunk it reads (0: off); `rx_corrupted` counts them.
     pub rx_corrupt_every: AtomicU64,
     pub rx_corrupted: AtomicU64,
+    /// Frame-to-command latency so far (sum, count) and its maximum since a reader last
+    /// swapped it to 0, ns: for the live dashboard.
+    pub latency_sum_ns: AtomicU64,
+    pub latency_count: AtomicU64,
+    pub latency_max_ns: AtomicU64,
 }
 
 /// What the physics thread reports at the end.
