@@ -64,21 +64,62 @@ pub enum Direction {
     ToHost,
 }
 
-/// What starts a fault: a flight event, or a board event seen in its status flags.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+/// What starts a fault: a flight event, or a board event seen in its status flags. Written
+/// in the file as the event's name (`apogee`, ..., `launch_detected`, `deploy_commanded`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Trigger {
-    Liftoff,
-    RailExit,
-    WaterExhausted,
-    Burnout,
-    Apogee,
-    Deploy,
-    Impact,
+    Flight(EventKind),
     /// The first answer with LAUNCHED.
     LaunchDetected,
     /// The first answer with DEPLOY.
     DeployCommanded,
+}
+
+impl Trigger {
+    /// Every name `at_event` accepts: the flight events, then the board's.
+    pub const NAMES: &'static [&'static str] = &[
+        "liftoff",
+        "rail_exit",
+        "water_exhausted",
+        "burnout",
+        "apogee",
+        "deploy",
+        "impact",
+        "launch_detected",
+        "deploy_commanded",
+    ];
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Trigger::Flight(k) => k.name(),
+            Trigger::LaunchDetected => "launch_detected",
+            Trigger::DeployCommanded => "deploy_commanded",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Trigger> {
+        match name {
+            "launch_detected" => Some(Trigger::LaunchDetected),
+            "deploy_commanded" => Some(Trigger::DeployCommanded),
+            _ => EventKind::ALL
+                .iter()
+                .find(|k| k.name() == name)
+                .map(|k| Trigger::Flight(*k)),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Trigger {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        Trigger::from_name(&s).ok_or_else(|| serde::de::Error::unknown_variant(&s, Trigger::NAMES))
+    }
+}
+
+impl serde::Serialize for Trigger {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
 }
 
 /// One `[[fault]]` as written.
@@ -305,19 +346,6 @@ impl Default for FaultSchedule {
     }
 }
 
-fn trigger_event(t: Trigger) -> Option<EventKind> {
-    Some(match t {
-        Trigger::Liftoff => EventKind::Liftoff,
-        Trigger::RailExit => EventKind::RailExit,
-        Trigger::WaterExhausted => EventKind::WaterExhausted,
-        Trigger::Burnout => EventKind::Burnout,
-        Trigger::Apogee => EventKind::Apogee,
-        Trigger::Deploy => EventKind::Deploy,
-        Trigger::Impact => EventKind::Impact,
-        Trigger::LaunchDetected | Trigger::DeployCommanded => return None,
-    })
-}
-
 /// A standard normal draw (xorshift64* and Box-Muller; no allocation).
 fn gauss(state: &mut u64) -> f64 {
     let mut next = || {
@@ -396,7 +424,7 @@ impl FaultSchedule {
                         let t0 = match trig {
                             Trigger::LaunchDetected => board.launch_detected_s,
                             Trigger::DeployCommanded => board.deploy_commanded_s,
-                            other => trigger_event(other).and_then(|k| flight.event_time(k)),
+                            Trigger::Flight(k) => flight.event_time(k),
                         };
                         t0.map(|t| t + off)
                     }
@@ -791,6 +819,25 @@ mod tests {
         assert!(e.contains("key `range`"), "{e}");
         let e = err("[[fault]]\nkind = \"link_outage\"\nat_s = 1\nduration_s = 0\n");
         assert!(e.contains("key `duration_s`"), "{e}");
+    }
+
+    #[test]
+    fn every_event_name_is_a_trigger_and_a_wrong_one_lists_them() {
+        assert_eq!(Trigger::NAMES.len(), EventKind::ALL.len() + 2);
+        for n in Trigger::NAMES {
+            assert_eq!(Trigger::from_name(n).map(|t| t.name()), Some(*n));
+        }
+        for k in EventKind::ALL {
+            assert_eq!(Trigger::from_name(k.name()), Some(Trigger::Flight(k)));
+        }
+        let s = sched("[[fault]]\nkind = \"link_outage\"\nat_event = \"launch_detected\"\n");
+        let f: Vec<_> = s.faults().collect();
+        assert_eq!(f[0].start, Start::After(Trigger::LaunchDetected, 0.0));
+        let e = err("[[fault]]\nkind = \"link_outage\"\nat_event = \"landing\"\n");
+        assert!(
+            e.contains("landing") && e.contains("deploy_commanded"),
+            "{e}"
+        );
     }
 
     fn sample(p: f64) -> SensorSample {

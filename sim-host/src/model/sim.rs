@@ -338,6 +338,16 @@ pub enum EventKind {
 }
 
 impl EventKind {
+    pub const ALL: [EventKind; 7] = [
+        EventKind::Liftoff,
+        EventKind::RailExit,
+        EventKind::WaterExhausted,
+        EventKind::Burnout,
+        EventKind::Apogee,
+        EventKind::Deploy,
+        EventKind::Impact,
+    ];
+
     pub fn name(&self) -> &'static str {
         match self {
             EventKind::Liftoff => "liftoff",
