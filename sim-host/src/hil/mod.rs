@@ -77,7 +77,7 @@ pub struct CounterSnapshot {
 }
 
 impl CounterSnapshot {
-    fn of(c: &LinkCounters) -> Self {
+    pub(crate) fn of(c: &LinkCounters) -> Self {
         let g = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
         CounterSnapshot {
             frames_sent: g(&c.frames_sent),

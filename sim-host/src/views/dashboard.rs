@@ -14,6 +14,7 @@
 //! waits for it.
 use super::{Decimator, Event, EventDetector, Origin, Point};
 use crate::hil::session::{LinkCounters, RunRecord};
+use crate::hil::CounterSnapshot;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::State;
 use axum::http::header;
@@ -51,16 +52,9 @@ pub const JITTER_EDGES_US: [f64; 11] = [
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct LinkView {
     pub pace: &'static str,
-    pub frames_sent: u64,
-    pub commands_received: u64,
-    pub crc_errors: u64,
-    pub decode_errors: u64,
-    pub stale_commands: u64,
-    pub send_errors: u64,
-    pub recv_errors: u64,
-    pub tx_overflow: u64,
-    pub log_overflow: u64,
-    pub lockstep_timeouts: u64,
+    /// The run's link counters, as the run summary reports them.
+    #[serde(flatten)]
+    pub counters: CounterSnapshot,
     /// Frames without an answer (sent - received) plus frames the sender queue dropped.
     pub dropped: u64,
     /// Over the last second of wall time.
@@ -211,7 +205,8 @@ impl Tap {
     fn link_view(&mut self, now: Instant) -> LinkView {
         let c = &self.counters;
         let g = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
-        let (frames, commands) = (g(&c.frames_sent), g(&c.commands_received));
+        let counters = CounterSnapshot::of(c);
+        let (frames, commands) = (counters.frames_sent, counters.commands_received);
         self.rate_window.push_back((now, frames, commands));
         while self
             .rate_window
@@ -237,17 +232,7 @@ impl Tap {
             } else {
                 "lockstep"
             },
-            frames_sent: frames,
-            commands_received: commands,
-            crc_errors: g(&c.crc_errors),
-            decode_errors: g(&c.decode_errors),
-            stale_commands: g(&c.stale_commands),
-            send_errors: g(&c.send_errors),
-            recv_errors: g(&c.recv_errors),
-            tx_overflow: g(&c.tx_overflow),
-            log_overflow: g(&c.log_overflow),
-            lockstep_timeouts: g(&c.lockstep_timeouts),
-            dropped: frames.saturating_sub(commands) + g(&c.tx_overflow),
+            dropped: frames.saturating_sub(commands) + counters.tx_overflow,
             frame_rate_hz: rate(frames, f0),
             command_rate_hz: rate(commands, c0),
             latency_us: (count > n0).then(|| (sum - s0) as f64 / (count - n0) as f64 / 1e3),
@@ -261,6 +246,7 @@ impl Tap {
                 .started
                 .map(|s| now.duration_since(s).as_secs_f64())
                 .unwrap_or(0.0),
+            counters,
         }
     }
 
