@@ -6,8 +6,8 @@
 //! reduction walks the runs in index order; so the same seed gives the same bits whatever
 //! the number of threads.
 //!
-//! The flight is [`fly_to_landing`]: ballistic to ground impact today; a recovery-aware
-//! flight (a parachute after apogee) replaces that one function.
+//! The flight is [`fly_to_landing`]: to the ground under the canopy when the vehicle has a
+//! `[recovery]` section, ballistic otherwise.
 use super::uncertainty::{self, Draw, UncertaintyConfig, INPUT_NAMES};
 use crate::model::dynamics::Model;
 use crate::model::earth::Geodetic;
@@ -274,6 +274,8 @@ impl Ellipse {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
     pub vehicle: String,
+    /// The descent: "under the canopy" (the vehicle has a `[recovery]`) or "ballistic".
+    pub descent: &'static str,
     pub runs: usize,
     pub seed: u64,
     pub declared: Vec<&'static str>,
@@ -289,7 +291,8 @@ pub struct Summary {
 }
 
 /// Reduce the runs in index order.
-pub fn summarize(vehicle: &str, seed: u64, declared: Vec<&'static str>, runs: &[Run]) -> Summary {
+pub fn summarize(setup: &Setup, seed: u64, runs: &[Run]) -> Summary {
+    let (vehicle, declared) = (&setup.config.name, setup.uncertainty.declared());
     let ok: Vec<&Outcome> = runs
         .iter()
         .filter_map(|r| r.outcome.as_ref().ok())
@@ -305,6 +308,11 @@ pub fn summarize(vehicle: &str, seed: u64, declared: Vec<&'static str>, runs: &[
         .collect();
     Summary {
         vehicle: vehicle.to_string(),
+        descent: if setup.config.recovery.is_some() {
+            "under the canopy"
+        } else {
+            "ballistic"
+        },
         runs: runs.len(),
         seed,
         declared,
@@ -331,6 +339,7 @@ impl Summary {
         let st = |s: &Option<Stat>| s.map(|s| s.json());
         serde_json::json!({
             "vehicle": self.vehicle,
+            "descent": self.descent,
             "runs": self.runs,
             "seed": self.seed,
             "uncertain_inputs": self.declared,
@@ -357,10 +366,11 @@ impl Summary {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{}: {} runs, seed {}, uncertain: {}",
+            "{}: {} runs, seed {}, descent {}, uncertain: {}",
             self.vehicle,
             self.runs,
             self.seed,
+            self.descent,
             if self.declared.is_empty() {
                 "nothing".to_string()
             } else {
@@ -506,8 +516,9 @@ pub fn write_outputs(
             (760, 760),
             &Landing {
                 title: format!(
-                    "{}: landing points (ballistic) over {} runs",
+                    "{}: landing points ({}) over {} runs",
                     summary.vehicle,
+                    summary.descent,
                     landed.len()
                 ),
                 points_en_m: landed

@@ -137,12 +137,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let cpu = cpu_time_s() - cpu0;
-    let summary = montecarlo::summarize(
-        &setup.config.name,
-        a.seed,
-        setup.uncertainty.declared(),
-        &runs,
-    );
+    let summary = montecarlo::summarize(&setup, a.seed, &runs);
     eprintln!(
         "sim-host: {} flights in {wall:.2} s on {threads} threads: {:.1} flights/s, {:.1} flights/s per thread, {:.1} flights per CPU-second",
         a.runs,

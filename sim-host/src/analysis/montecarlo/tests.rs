@@ -8,12 +8,7 @@ fn run_with_threads(setup: &Setup, seed: u64, n: u64, threads: usize) -> (String
         .unwrap();
     let runs = pool.install(|| run_all(setup, seed, n, &|| {}));
     assert!(runs.iter().enumerate().all(|(i, r)| r.index == i as u64));
-    let s = summarize(
-        &setup.config.name,
-        seed,
-        setup.uncertainty.declared(),
-        &runs,
-    );
+    let s = summarize(setup, seed, &runs);
     (s.text(), s.json().to_string(), runs_csv(&runs))
 }
 
@@ -35,7 +30,8 @@ fn same_seed_same_bytes_whatever_the_thread_count() {
 fn runs_land_with_dispersed_apogees_around_the_nominal_flight() {
     let setup = setup("elektron-1", None, 250.0, 60.0).unwrap();
     let runs = run_all(&setup, 1, 16, &|| {});
-    let s = summarize("elektron-1", 1, setup.uncertainty.declared(), &runs);
+    let s = summarize(&setup, 1, &runs);
+    assert_eq!(s.descent, "under the canopy");
     assert!(s.failed.is_empty() && s.not_landed == 0, "{s:?}");
     let a = s.apogee_m.unwrap();
     // The nominal flight reaches 148 m (docs/elektron-1.md); the draws scatter around it.
