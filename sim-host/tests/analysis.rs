@@ -1,6 +1,8 @@
 //! The analysis subcommands run as a process: `linearize` (JSON keys, the discrete model
 //! file), `sensitivity` (CSV and pole maps), `montecarlo` (stdout identical across thread
 //! counts, files), and their errors.
+mod common;
+
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -149,8 +151,8 @@ fn sensitivity_writes_csv_and_pole_maps() {
         svg.contains("<svg") && svg.contains("cm_alpha = 0.1"),
         "legend missing"
     );
-    let png = std::fs::read(dir.join("poles_cm_alpha.png")).unwrap();
-    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    common::assert_chart_png(&dir.join("poles_cm_alpha"), (900, 640));
+    common::assert_chart_svg(&dir.join("poles_cm_alpha"));
     let o = sim_host(&[
         "sensitivity",
         "--vehicle",
@@ -206,16 +208,19 @@ fn montecarlo_stdout_is_byte_identical_across_thread_counts() {
         .next()
         .unwrap()
         .starts_with("run,mass_kg,water_volume_m3"));
-    for f in [
-        "apogee_histogram",
-        "landing_distance_histogram",
-        "landing_ellipse",
+    for (f, size) in [
+        ("apogee_histogram", (900, 480)),
+        ("landing_distance_histogram", (900, 480)),
+        ("landing_ellipse", (760, 760)),
     ] {
-        assert!(
-            dir.join(format!("{f}.svg")).exists() && dir.join(format!("{f}.png")).exists(),
-            "{f}"
-        );
+        common::assert_chart_png(&dir.join(f), size);
+        common::assert_chart_svg(&dir.join(f));
     }
+    let svg = std::fs::read_to_string(dir.join("landing_ellipse.svg")).unwrap();
+    assert!(
+        svg.contains("under the canopy"),
+        "the title names the descent"
+    );
 }
 
 #[test]

@@ -5,6 +5,8 @@
 //!
 //! Needs Debian's `chromium` and `chromium-driver` (`.ci/run` installs them). Without them
 //! the test fails and says so: it never passes silently.
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -252,17 +254,14 @@ fn live_dashboard_of_a_realtime_demo_in_headless_chromium() {
 
     // The screenshot is not blank.
     std::fs::write(&shot_path, &shot).unwrap();
-    let dec = png::Decoder::new(std::io::Cursor::new(&shot));
-    let mut reader = dec.read_info().expect("a PNG screenshot");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).unwrap();
+    let png = common::decode_png(&shot, "the screenshot");
     assert!(
-        info.width >= 1000 && info.height >= 1000,
+        png.width >= 1000 && png.height >= 1000,
         "{}x{}",
-        info.width,
-        info.height
+        png.width,
+        png.height
     );
-    let stats = pixel_stats(&buf[..info.buffer_size()], info.color_type.samples());
+    let stats = pixel_stats(&png.rgb);
     assert!(
         stats.distinct > 200,
         "screenshot has {} colours",
@@ -287,11 +286,10 @@ struct PixelStats {
     std_dev: f64,
 }
 
-fn pixel_stats(buf: &[u8], samples: usize) -> PixelStats {
+fn pixel_stats(pixels: &[[u8; 3]]) -> PixelStats {
     let mut seen = std::collections::HashSet::new();
     let (mut sum, mut sum2, mut n) = (0.0, 0.0, 0.0);
-    for px in buf.chunks(samples) {
-        let rgb = [px[0], px[1 % samples], px[2 % samples]];
+    for &rgb in pixels {
         seen.insert(rgb);
         let y = 0.3 * rgb[0] as f64 + 0.59 * rgb[1] as f64 + 0.11 * rgb[2] as f64;
         sum += y;

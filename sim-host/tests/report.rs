@@ -2,6 +2,8 @@
 //! a HIL run (lockstep demo with the board emulator) and a diagnosis' residuals. The PNGs are
 //! decoded and checked for size and content (not blank, axes drawn), the SVGs for their axis
 //! text, the HTML page for its links.
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -23,55 +25,6 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-struct Png {
-    width: u32,
-    height: u32,
-    rgb: Vec<[u8; 3]>,
-}
-
-fn read_png(p: &Path) -> Png {
-    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(p).unwrap()));
-    let mut r = dec
-        .read_info()
-        .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    let mut buf = vec![0; r.output_buffer_size()];
-    let info = r.next_frame(&mut buf).unwrap();
-    let s = info.color_type.samples();
-    assert!(s >= 3, "{}: {:?}", p.display(), info.color_type);
-    Png {
-        width: info.width,
-        height: info.height,
-        rgb: buf[..info.buffer_size()]
-            .chunks(s)
-            .map(|c| [c[0], c[1], c[2]])
-            .collect(),
-    }
-}
-
-fn dark(c: [u8; 3]) -> bool {
-    c.iter().all(|&v| v < 90)
-}
-
-/// The longest run of dark pixels along any row and any column.
-fn longest_dark_runs(p: &Png) -> (usize, usize) {
-    let (w, h) = (p.width as usize, p.height as usize);
-    let at = |x: usize, y: usize| dark(p.rgb[y * w + x]);
-    let run = |n: usize, m: usize, f: &dyn Fn(usize, usize) -> bool| {
-        (0..m)
-            .map(|j| {
-                let (mut best, mut cur) = (0, 0);
-                for i in 0..n {
-                    cur = if f(i, j) { cur + 1 } else { 0 };
-                    best = best.max(cur);
-                }
-                best
-            })
-            .max()
-            .unwrap_or(0)
-    };
-    (run(w, h, &|x, y| at(x, y)), run(h, w, &|y, x| at(x, y)))
 }
 
 /// Every PNG of the report: the chart's size, not blank (a white background with a fair
@@ -100,50 +53,9 @@ fn check_report(dir: &Path, json: &serde_json::Value, must_have: &[&str]) {
             index.contains(&format!("href=\"{f}.svg\"")),
             "index lacks {f}.svg"
         );
-        let png = read_png(&dir.join(format!("{f}.png")));
-        assert_eq!((png.width, png.height), (900, 420), "{f}");
-        let n = png.rgb.len() as f64;
-        let white = png
-            .rgb
-            .iter()
-            .filter(|c| c.iter().all(|&v| v > 245))
-            .count() as f64;
-        let ink = png
-            .rgb
-            .iter()
-            .filter(|c| c.iter().any(|&v| v < 200))
-            .count() as f64;
-        assert!(
-            white / n > 0.5,
-            "{f}: background not white ({:.2})",
-            white / n
-        );
-        assert!(ink / n > 0.005, "{f}: nearly blank ({:.4} ink)", ink / n);
-        let coloured = png
-            .rgb
-            .iter()
-            .filter(|c| {
-                let (mx, mn) = (*c.iter().max().unwrap(), *c.iter().min().unwrap());
-                mx as i32 - mn as i32 > 80
-            })
-            .count();
-        assert!(coloured > 100, "{f}: no coloured data line ({coloured} px)");
-        let (h_run, v_run) = longest_dark_runs(&png);
-        assert!(h_run > 500, "{f}: no x axis (longest dark row run {h_run})");
-        assert!(
-            v_run > 250,
-            "{f}: no y axis (longest dark column run {v_run})"
-        );
-        let svg = std::fs::read_to_string(dir.join(format!("{f}.svg"))).unwrap();
-        assert!(svg.starts_with("<svg"), "{f}.svg");
-        assert!(
-            svg.contains("<polyline") || svg.contains("<circle"),
-            "{f}.svg has no data"
-        );
-        assert!(
-            svg.matches("<text").count() > 8,
-            "{f}.svg has no axis labels"
-        );
+        let stem = dir.join(f);
+        common::assert_chart_png(&stem, (900, 420));
+        common::assert_chart_svg(&stem);
     }
 }
 
