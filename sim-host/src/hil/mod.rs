@@ -278,6 +278,16 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_time()
         .build()?;
+    // This thread runs the log task (and the dashboard's tap): in a realtime run it too keeps
+    // off the physics CPU while the flight lasts. Measured (bench/dashboard-bench.sh): with the
+    // dashboard's tap on this unpinned thread the physics thread's p99.9 lateness grew.
+    let restore_cpus = match (&cfg.cpu_plan, cfg.pace) {
+        (Some(plan), Pace::Realtime) => {
+            let all = clock::allowed_cpus();
+            clock::pin_current_thread(&plan.others).ok().map(|()| all)
+        }
+        _ => None,
+    };
     let cfg2 = cfg.clone();
     let physics_cell = physics_thread.clone();
     let physics = std::thread::Builder::new()
@@ -353,7 +363,11 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
     });
     let physics = physics
         .join()
-        .map_err(|_| anyhow::anyhow!("the physics thread panicked"))?;
+        .map_err(|_| anyhow::anyhow!("the physics thread panicked"));
+    if let Some(all) = restore_cpus {
+        let _ = clock::pin_current_thread(&all);
+    }
+    let physics = physics?;
     counters.stop.store(true, Ordering::Release);
     if let Some(h) = sender_handle {
         h.thread().unpark();
