@@ -15,6 +15,27 @@
 //! A run starts afresh (launch detector re-armed, held gyro sample forgotten) on an accepted
 //! [`Hello`] and when a frame's `time_us` is earlier than the previous frame's (the host
 //! restarted without a Hello, as a MAVLink host does).
+//!
+//! # Servo trims
+//!
+//! `BoardConfig::trim_rad` holds a per-fin offset (the angle at which the fin is
+//! aerodynamically neutral), at most [`MAX_TRIM_RAD`] in magnitude ([`BoardConfig::check`]).
+//! It is added to every commanded angle, the failsafe's neutral included, and the command
+//! about it is limited to the travel left, `max_fin_rad - |trim|`, so every answer stays
+//! within the deflection limit: `fin = trim + clamp(u, max_fin_rad - |trim|)`.
+//!
+//! # Actuator tests (on the pad only)
+//!
+//! An [`ActuatorTest`] ([`Board::on_actuator_test`]) is answered at once with an
+//! [`ActuatorTestAck`]: refused once the launch is detected (for the rest of the run) or in
+//! failsafe, and the controller check refused unless the mode is rate damping. Accepted, it
+//! drives the answers to the sensor frames that arrive within `hold_ms` of board time: fin
+//! `n` at `trim + target (max_fin_rad - |trim|)` and the other fins at their trims, or, for
+//! the controller check, all four fins from the rate-damping mix of the frames' gyro (which
+//! in flight waits for the launch). Those answers carry the `ACTUATOR_TEST` status bit.
+//! Then the board is back in its mode. A detected launch, the failsafe, a new run or a
+//! request with `hold_ms = 0` end a test at once. The launch detector and the recovery
+//! detector see every frame as usual during a test.
 
 use crate::controller::{Controller, Gains, Mode};
 use crate::launch::{LaunchConfig, LaunchDetector};
@@ -22,8 +43,13 @@ use crate::recovery::{ApogeeConfig, ApogeeDetector, DeployReason};
 use crate::sequence::SequenceTable;
 use core::fmt;
 use protocol::message::{
-    status, FinCommand, Heartbeat, Hello, Message, SensorFrame, PROTOCOL_VERSION,
+    actuator_test, status, ActuatorTest, ActuatorTestAck, FinCommand, Heartbeat, Hello, Message,
+    SensorFrame, PROTOCOL_VERSION,
 };
+
+/// Largest servo trim a configuration may hold, rad (3 deg: a fin that needs more is
+/// misassembled, not trimmed).
+pub const MAX_TRIM_RAD: f32 = 3.0 * (core::f32::consts::PI / 180.0);
 
 /// `Hello::role` of the host.
 pub const ROLE_HOST: u8 = 0;
@@ -49,6 +75,48 @@ pub struct BoardConfig {
     pub sequence: SequenceTable,
     /// Apogee detection and the deploy output ([`crate::recovery`]); None: never deploys.
     pub recovery: Option<ApogeeConfig>,
+    /// Servo trims of fins A-D, rad, added to every commanded angle (module docs); each at
+    /// most [`MAX_TRIM_RAD`] in magnitude.
+    pub trim_rad: [f32; 4],
+}
+
+/// What is wrong with a [`BoardConfig`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConfigError {
+    /// Fin `fin` (0..=3 = A..D) has a trim that is not finite or above [`MAX_TRIM_RAD`].
+    Trim { fin: usize, trim_rad: f32 },
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            ConfigError::Trim { fin, trim_rad } => write!(
+                f,
+                "trim of fin {} is {:.3} deg: the maximum is {:.1} deg either way",
+                FIN_NAMES.get(fin).copied().unwrap_or('?'),
+                trim_rad * (180.0 / core::f32::consts::PI),
+                MAX_TRIM_RAD * (180.0 / core::f32::consts::PI)
+            ),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for ConfigError {}
+
+/// Fins A, B, C, D by index.
+pub const FIN_NAMES: [char; 4] = ['A', 'B', 'C', 'D'];
+
+impl BoardConfig {
+    /// Whether the configuration holds values the board may run with (the trims).
+    pub fn check(&self) -> Result<(), ConfigError> {
+        for (fin, &t) in self.trim_rad.iter().enumerate() {
+            if !(t.is_finite() && t.abs() <= MAX_TRIM_RAD) {
+                return Err(ConfigError::Trim { fin, trim_rad: t });
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for BoardConfig {
@@ -63,6 +131,7 @@ impl Default for BoardConfig {
             gyro_range_radps: 2000.0 * (core::f32::consts::PI / 180.0),
             sequence: SequenceTable::new(),
             recovery: None,
+            trim_rad: [0.0; 4],
         }
     }
 }
@@ -88,6 +157,9 @@ pub struct Counters {
     pub run_resets: u32,
     /// Well-formed messages the board does not take (a `FinCommand` sent to the board).
     pub unexpected: u32,
+    /// Actuator tests accepted and refused.
+    pub actuator_tests: u32,
+    pub actuator_tests_refused: u32,
 }
 
 /// Why a Hello was refused.
@@ -140,9 +212,15 @@ pub struct Board {
     /// `time_us` of the run's first frame.
     first_time_us: Option<u64>,
     failsafe: bool,
+    /// Servo trims (checked, or clamped into range by [`Board::new`]).
+    trim_rad: [f32; 4],
+    /// The actuator test in force and the board time it ends at.
+    test: Option<(ActuatorTest, u64)>,
 }
 
 impl Board {
+    /// A board with `cfg`, which should have passed [`BoardConfig::check`]; a trim out of
+    /// range is clamped to [`MAX_TRIM_RAD`] (NaN to 0) rather than panicking.
     pub fn new(cfg: BoardConfig) -> Self {
         Board {
             cfg_max_fin_rad: cfg.max_fin_rad,
@@ -159,6 +237,10 @@ impl Board {
             last_time_us: None,
             first_time_us: None,
             failsafe: false,
+            trim_rad: cfg
+                .trim_rad
+                .map(|t| crate::controller::clamp_sym(t, MAX_TRIM_RAD)),
+            test: None,
         }
     }
 
@@ -213,6 +295,7 @@ impl Board {
         self.last_time_us = None;
         self.first_time_us = None;
         self.failsafe = false;
+        self.test = None;
     }
 
     /// Answer a sensor frame received at board time `now_us`.
@@ -247,13 +330,84 @@ impl Board {
         if let Some(a) = self.apogee.as_mut() {
             a.update(f, self.detector.launch_us());
         }
-        let fin_rad = self.controller.update(f, self.detector.launch_us());
+        let mut u = self.controller.update(f, self.detector.launch_us());
+        if self.detector.launched() || self.test.is_some_and(|(_, end)| now_us >= end) {
+            self.test = None;
+        }
+        if let Some((t, _)) = self.test {
+            u = match usize::from(t.fin) {
+                fin @ 0..=3 => {
+                    let mut u = [0.0; 4];
+                    u[fin] = t.target * self.travel_rad(fin);
+                    u
+                }
+                _ => self.controller.damping_output(),
+            };
+        }
         inc(&mut self.counters.commands);
         FinCommand {
             seq: f.seq,
-            fin_rad,
+            fin_rad: self.trimmed(u),
             flags: self.flags(),
         }
+    }
+
+    /// The travel of fin `fin` about its trim: the deflection limit less the trim's size.
+    pub fn travel_rad(&self, fin: usize) -> f32 {
+        let trim = self.trim_rad.get(fin).copied().unwrap_or(0.0);
+        let travel = self.max_fin_rad() - trim.abs();
+        if travel > 0.0 {
+            travel
+        } else {
+            0.0
+        }
+    }
+
+    /// `trim + clamp(u, travel)` per fin: the angles commanded for controller outputs `u`.
+    fn trimmed(&self, u: [f32; 4]) -> [f32; 4] {
+        let mut out = [0.0; 4];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.trim_rad[i] + crate::controller::clamp_sym(u[i], self.travel_rad(i));
+        }
+        out
+    }
+
+    /// Answer an actuator test received at board time `now_us` (module docs): refused after
+    /// the launch, in failsafe, or (the controller check) outside rate damping; `hold_ms = 0`
+    /// ends a test in progress. Values out of range (which the decoders refuse) are refused
+    /// as the closest reason rather than panicking.
+    pub fn on_actuator_test(&mut self, t: &ActuatorTest, now_us: u64) -> ActuatorTestAck {
+        use actuator_test::result::*;
+        let result = if self.detector.launched() {
+            REFUSED_LAUNCHED
+        } else if self.failsafe {
+            REFUSED_FAILSAFE
+        } else if t.fin >= actuator_test::CONTROLLER && self.controller.mode != Mode::RateDamping {
+            REFUSED_NOT_DAMPING
+        } else {
+            ACCEPTED
+        };
+        if result == ACCEPTED && t.check().is_ok() {
+            inc(&mut self.counters.actuator_tests);
+            self.test =
+                (t.hold_ms > 0).then(|| (*t, now_us.saturating_add(u64::from(t.hold_ms) * 1000)));
+        } else {
+            inc(&mut self.counters.actuator_tests_refused);
+        }
+        ActuatorTestAck {
+            fin: t.fin.min(actuator_test::CONTROLLER),
+            result,
+        }
+    }
+
+    /// The servo trims in force, rad.
+    pub fn trim_rad(&self) -> [f32; 4] {
+        self.trim_rad
+    }
+
+    /// Whether an actuator test drives the fins.
+    pub fn in_actuator_test(&self) -> bool {
+        self.test.is_some()
     }
 
     /// Check the failsafe timer at board time `now_us`; call it whenever the link is idle.
@@ -264,11 +418,12 @@ impl Board {
             return None;
         }
         self.failsafe = true;
+        self.test = None;
         inc(&mut self.counters.failsafe_entries);
         inc(&mut self.counters.commands);
         Some(FinCommand {
             seq: self.last_seq.unwrap_or(0),
-            fin_rad: [0.0; 4],
+            fin_rad: self.trim_rad,
             flags: self.flags(),
         })
     }
@@ -295,8 +450,9 @@ impl Board {
     }
 
     /// Any message in, the answer (if any) out: Hello -> Hello (also when refused, so the
-    /// peer learns our version), SensorFrame -> FinCommand, a host Heartbeat -> nothing, a
-    /// FinCommand -> nothing (counted as unexpected).
+    /// peer learns our version), SensorFrame -> FinCommand, ActuatorTest -> ActuatorTestAck,
+    /// a host Heartbeat -> nothing, a FinCommand or ActuatorTestAck -> nothing (counted as
+    /// unexpected).
     pub fn on_message(&mut self, m: &Message, now_us: u64) -> Option<Message> {
         match m {
             Message::Hello(h) => Some(Message::Hello(match self.on_hello(h) {
@@ -304,8 +460,11 @@ impl Board {
                 Err(HelloError::VersionMismatch { reply, .. }) => reply,
             })),
             Message::SensorFrame(f) => Some(Message::FinCommand(self.on_sensor_frame(f, now_us))),
+            Message::ActuatorTest(t) => {
+                Some(Message::ActuatorTestAck(self.on_actuator_test(t, now_us)))
+            }
             Message::Heartbeat(_) => None,
-            Message::FinCommand(_) => {
+            Message::FinCommand(_) | Message::ActuatorTestAck(_) => {
                 inc(&mut self.counters.unexpected);
                 None
             }
@@ -333,6 +492,9 @@ impl Board {
             f |= status::FAILSAFE;
         } else if self.controller.closed_loop(launched) {
             f |= status::CLOSED_LOOP;
+        }
+        if self.test.is_some() {
+            f |= status::ACTUATOR_TEST;
         }
         f
     }
@@ -380,6 +542,7 @@ mod tests {
     use crate::launch::G_MPS2;
     use crate::sequence::parse_sequence;
     use protocol::message::fresh;
+    use std::string::ToString;
 
     fn host_hello() -> Hello {
         Hello {
@@ -649,5 +812,192 @@ mod tests {
             let c = b.on_sensor_frame(&frame(k as u32, k * 1000, 50.0, [1.0; 3]), 0);
             assert_eq!(c.fin_rad, [0.0; 4]);
         }
+    }
+
+    fn test_req(fin: u8, target: f32, hold_ms: u16) -> ActuatorTest {
+        ActuatorTest {
+            fin,
+            target,
+            hold_ms,
+        }
+    }
+
+    #[test]
+    fn trims_are_checked_and_added_to_every_command_within_the_limit() {
+        let trims = [0.02, -0.01, 0.0, MAX_TRIM_RAD];
+        let cfg = BoardConfig {
+            mode: Mode::RateDamping,
+            trim_rad: trims,
+            ..Default::default()
+        };
+        assert_eq!(cfg.check(), Ok(()));
+        let mut b = Board::new(cfg.clone());
+        // On the pad the controller asks nothing: the fins sit at their trims.
+        let c = b.on_sensor_frame(&frame(0, 0, G_MPS2, [1.0, 0.0, 0.0]), 0);
+        assert_eq!(c.fin_rad, trims);
+        // In flight a large roll rate saturates every fin at trim + travel = the limit.
+        for k in 1..40u64 {
+            b.on_sensor_frame(
+                &frame(k as u32, k * 1000, 50.0, [100.0, 0.0, 0.0]),
+                k * 1000,
+            );
+        }
+        let c = b.on_sensor_frame(&frame(40, 40_000, 50.0, [100.0, 0.0, 0.0]), 40_000);
+        let max = b.max_fin_rad();
+        for (i, &f) in c.fin_rad.iter().enumerate() {
+            let want = trims[i] + (max - trims[i].abs());
+            assert!((f - want).abs() < 1e-6 && f <= max + 1e-7, "fin {i}: {f}");
+        }
+        let c = b.on_sensor_frame(&frame(41, 41_000, 50.0, [-100.0, 0.0, 0.0]), 41_000);
+        for (i, &f) in c.fin_rad.iter().enumerate() {
+            let want = trims[i] - (max - trims[i].abs());
+            assert!((f - want).abs() < 1e-6, "fin {i}: {f}");
+        }
+        // The failsafe's neutral is the trim.
+        assert_eq!(b.poll(1_000_000).unwrap().fin_rad, trims);
+        // Beyond the maximum (or NaN): a config error naming the fin; Board::new clamps.
+        let bad = BoardConfig {
+            trim_rad: [0.0, 0.0, -0.06, 0.0],
+            ..Default::default()
+        };
+        assert_eq!(
+            bad.check(),
+            Err(ConfigError::Trim {
+                fin: 2,
+                trim_rad: -0.06
+            })
+        );
+        assert!(bad
+            .check()
+            .unwrap_err()
+            .to_string()
+            .starts_with("trim of fin C is -3.438 deg"));
+        let nan = BoardConfig {
+            trim_rad: [f32::NAN, 0.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        assert!(nan.check().is_err());
+        assert_eq!(Board::new(bad).trim_rad()[2], -MAX_TRIM_RAD);
+        assert_eq!(Board::new(nan).trim_rad()[0], 0.0);
+    }
+
+    #[test]
+    fn an_actuator_test_drives_one_fin_about_its_trim_then_the_mode_returns() {
+        let trims = [0.0, 0.03, 0.0, -0.02];
+        let mut b = Board::new(BoardConfig {
+            trim_rad: trims,
+            ..Default::default()
+        });
+        b.on_hello(&host_hello()).unwrap();
+        let max = b.max_fin_rad();
+        let t0 = 1_000_000;
+        let ack = b.on_actuator_test(&test_req(1, 1.0, 100), t0);
+        assert_eq!(ack, ActuatorTestAck { fin: 1, result: 0 });
+        let c = b.on_sensor_frame(&frame(0, 0, G_MPS2, [0.0; 3]), t0 + 1000);
+        assert_eq!(c.flags, status::ACTUATOR_TEST);
+        assert!((c.fin_rad[1] - max).abs() < 1e-6, "{:?}", c.fin_rad); // trim + (max - trim)
+        assert_eq!(
+            [c.fin_rad[0], c.fin_rad[2], c.fin_rad[3]],
+            [0.0, 0.0, -0.02]
+        );
+        // -1 is symmetric about the trim; a new request replaces the old one.
+        b.on_actuator_test(&test_req(1, -1.0, 100), t0 + 2000);
+        let c = b.on_sensor_frame(&frame(1, 2000, G_MPS2, [0.0; 3]), t0 + 3000);
+        assert!((c.fin_rad[1] - (0.03 - (max - 0.03))).abs() < 1e-6);
+        b.on_actuator_test(&test_req(3, 0.5, 100), t0 + 4000);
+        let c = b.on_sensor_frame(&frame(2, 4000, G_MPS2, [0.0; 3]), t0 + 5000);
+        assert!((c.fin_rad[3] - (-0.02 + 0.5 * (max - 0.02))).abs() < 1e-6);
+        assert_eq!(c.fin_rad[1], 0.03);
+        // The hold ends on board time: back to the mode (neutral: the trims), no flag.
+        let c = b.on_sensor_frame(&frame(3, 6000, G_MPS2, [0.0; 3]), t0 + 4000 + 100_000);
+        assert_eq!((c.fin_rad, c.flags), (trims, 0));
+        assert!(!b.in_actuator_test());
+        // hold 0 ends a test at once.
+        b.on_actuator_test(&test_req(0, 1.0, 5000), t0 + 200_000);
+        assert!(b.in_actuator_test());
+        b.on_actuator_test(&test_req(0, 0.0, 0), t0 + 201_000);
+        assert!(!b.in_actuator_test());
+        assert_eq!(b.counters().actuator_tests, 5);
+        // Through on_message too.
+        assert_eq!(
+            b.on_message(&Message::ActuatorTest(test_req(2, 0.1, 10)), t0),
+            Some(Message::ActuatorTestAck(ActuatorTestAck {
+                fin: 2,
+                result: 0
+            }))
+        );
+    }
+
+    #[test]
+    fn actuator_tests_are_refused_in_flight_and_in_failsafe_and_a_launch_ends_one() {
+        use actuator_test::result::*;
+        let mut b = Board::new(BoardConfig::default());
+        b.on_sensor_frame(&frame(0, 0, G_MPS2, [0.0; 3]), 0);
+        assert_eq!(
+            b.on_actuator_test(&test_req(0, 1.0, 5000), 1000).result,
+            ACCEPTED
+        );
+        // Ignition during the test: the launch ends it at its detection.
+        let mut last = None;
+        for k in 1..30u64 {
+            last = Some(b.on_sensor_frame(&frame(k as u32, k * 1000, 50.0, [0.0; 3]), k * 1000));
+        }
+        let c = last.unwrap();
+        assert_eq!(c.flags, status::LAUNCHED);
+        assert_eq!(c.fin_rad, [0.0; 4]);
+        let ack = b.on_actuator_test(&test_req(2, 1.0, 100), 40_000);
+        assert_eq!(
+            ack,
+            ActuatorTestAck {
+                fin: 2,
+                result: REFUSED_LAUNCHED
+            }
+        );
+        let c = b.on_sensor_frame(&frame(30, 30_000, 50.0, [0.0; 3]), 41_000);
+        assert_eq!((c.fin_rad, c.flags), ([0.0; 4], status::LAUNCHED));
+        // Failsafe: refused until frames resume.
+        let mut b = Board::new(BoardConfig::default());
+        b.on_sensor_frame(&frame(0, 0, G_MPS2, [0.0; 3]), 0);
+        b.poll(500_000).unwrap();
+        assert_eq!(
+            b.on_actuator_test(&test_req(0, 1.0, 100), 500_001).result,
+            REFUSED_FAILSAFE
+        );
+        assert_eq!(b.counters().actuator_tests_refused, 1);
+        // The controller check needs rate damping.
+        b.on_sensor_frame(&frame(1, 2000, G_MPS2, [0.0; 3]), 600_000);
+        assert_eq!(
+            b.on_actuator_test(&test_req(actuator_test::CONTROLLER, 0.0, 100), 600_001)
+                .result,
+            REFUSED_NOT_DAMPING
+        );
+        // Out-of-range values (the decoders refuse them) never panic nor move a fin.
+        let ack = b.on_actuator_test(&test_req(200, f32::NAN, 60_000), 600_002);
+        assert_eq!(ack.fin, actuator_test::CONTROLLER);
+        assert!(!b.in_actuator_test());
+    }
+
+    #[test]
+    fn the_controller_check_runs_rate_damping_on_the_pad() {
+        let trims = [0.01, 0.0, 0.0, 0.0];
+        let mut b = Board::new(BoardConfig {
+            mode: Mode::RateDamping,
+            trim_rad: trims,
+            ..Default::default()
+        });
+        // Without the check the pad output ignores the gyro.
+        let c = b.on_sensor_frame(&frame(0, 0, G_MPS2, [0.0, 1.0, 0.0]), 0);
+        assert_eq!(c.fin_rad, trims);
+        let ack = b.on_actuator_test(&test_req(actuator_test::CONTROLLER, 0.0, 500), 1000);
+        assert_eq!(ack.result, actuator_test::result::ACCEPTED);
+        // A nose-up pitch rate: delta_A - delta_C = -k_q q about the trims.
+        let c = b.on_sensor_frame(&frame(1, 2000, G_MPS2, [0.0, 1.0, 0.0]), 2000);
+        assert_eq!(c.flags, status::ACTUATOR_TEST);
+        let d: [f32; 4] = core::array::from_fn(|i| c.fin_rad[i] - trims[i]);
+        assert!(
+            (d[0] - d[2] + 0.1).abs() < 1e-6 && d[1] == 0.0 && d[3] == 0.0,
+            "{d:?}"
+        );
+        assert!(b.launch_us().is_none());
     }
 }

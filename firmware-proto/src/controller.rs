@@ -136,6 +136,15 @@ impl Controller {
         self.mode == Mode::RateDamping && launched
     }
 
+    /// The rate-damping mix of the last fresh gyro sample, clamped: what [`Mode::RateDamping`]
+    /// commands in flight (the board's controller check runs it on the pad).
+    pub fn damping_output(&self) -> [f32; 4] {
+        clamp_fins(
+            damping_mix(self.last_gyro_radps, &self.gains),
+            self.max_fin_rad,
+        )
+    }
+
     /// Fin angles A-D answering `frame`, given the detected launch time `t_L` (frame time, us).
     /// Always within the deflection limit.
     pub fn update(&mut self, frame: &SensorFrame, launch_us: Option<u64>) -> [f32; 4] {
@@ -159,7 +168,7 @@ impl Controller {
                 };
                 self.sequence.sample(since)
             }
-            Mode::RateDamping => damping_mix(self.last_gyro_radps, &self.gains),
+            Mode::RateDamping => return self.damping_output(),
         };
         clamp_fins(raw, self.max_fin_rad)
     }

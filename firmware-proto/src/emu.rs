@@ -21,13 +21,20 @@
 //! the deflection limit, our status byte in `flags` bits 8-15) and HEARTBEAT; the failsafe
 //! HIL_ACTUATOR_CONTROLS echoes the last HIL_SENSOR's `time_usec`. A host pairing answers by
 //! `seq` (or echoed time) must skip heartbeats and discard a stale failsafe answer.
+//!
+//! An `ActuatorTest` is answered with an `ActuatorTestAck` (MAVLink: COMMAND_LONG
+//! MAV_CMD_ACTUATOR_TEST with COMMAND_ACK; an invalid one gets MAV_RESULT_FAILED, any other
+//! COMMAND_LONG MAV_RESULT_UNSUPPORTED). [`BoardFaults`] miswires servos on purpose, for the
+//! preflight check's tests: they change the angles the emulator reports.
 use crate::board::{Board, BoardConfig, HelloError};
 use protocol::link::{self, LinkRx, LinkSpec, LinkTx, UDP_RECV_BUF};
 use protocol::mavlink::{
-    board_heartbeat, encode_mavlink, fin_command_to_hil_actuator_controls,
-    hil_sensor_to_sensor_frame, MavMessage, MavlinkParser, BOARD_COMPONENT_ID, BOARD_SYSTEM_ID,
+    actuator_test_ack_to_command_ack, board_heartbeat, command_long_to_actuator_test,
+    encode_mavlink, fin_command_to_hil_actuator_controls, hil_sensor_to_sensor_frame, MavCmd,
+    MavMessage, MavResult, MavlinkParser, BOARD_COMPONENT_ID, BOARD_SYSTEM_ID, COMMAND_ACK_DATA,
+    COMMAND_LONG_DATA, HOST_COMPONENT_ID, HOST_SYSTEM_ID,
 };
-use protocol::message::{status, FinCommand, Message};
+use protocol::message::{status, ActuatorTestAck, FinCommand, Message};
 use protocol::{encode, Decoder, FrameError, MAX_FRAME_LEN};
 use std::fmt;
 use std::io::{self, Read, Write};
@@ -58,6 +65,41 @@ impl std::str::FromStr for WireProtocol {
     }
 }
 
+/// Servo faults the emulator can play (`board-emu --reverse-fin`, `--short-fin`): the angle
+/// it reports for a fin is what a miswired or short servo would give. Off by default.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoardFaults {
+    /// The fin's servo is reversed: its angle's sign flips (`-fin`).
+    pub reversed: [bool; 4],
+    /// The fin's travel about its trim is this fraction of the commanded one (1: none).
+    pub travel_scale: [f32; 4],
+}
+
+impl Default for BoardFaults {
+    fn default() -> Self {
+        BoardFaults {
+            reversed: [false; 4],
+            travel_scale: [1.0; 4],
+        }
+    }
+}
+
+impl BoardFaults {
+    /// The angles of `cmd` as the faulty servos (with trims `trim_rad`) take them.
+    pub fn apply(&self, cmd: &FinCommand, trim_rad: [f32; 4]) -> FinCommand {
+        let mut out = *cmd;
+        for (i, f) in out.fin_rad.iter_mut().enumerate() {
+            if self.travel_scale[i] != 1.0 {
+                *f = trim_rad[i] + self.travel_scale[i] * (*f - trim_rad[i]);
+            }
+            if self.reversed[i] {
+                *f = -*f;
+            }
+        }
+        out
+    }
+}
+
 /// How the emulator runs.
 #[derive(Clone, Debug)]
 pub struct EmuConfig {
@@ -71,6 +113,8 @@ pub struct EmuConfig {
     pub max_duration: Option<Duration>,
     /// Print events (launch, failsafe, hello) to stderr.
     pub verbose: bool,
+    /// Servo faults played on purpose (none by default).
+    pub faults: BoardFaults,
 }
 
 impl Default for EmuConfig {
@@ -82,6 +126,7 @@ impl Default for EmuConfig {
             heartbeat_period: Duration::from_secs(1),
             max_duration: None,
             verbose: false,
+            faults: BoardFaults::default(),
         }
     }
 }
@@ -249,6 +294,7 @@ impl Emu<'_> {
 
     fn queue_command(&mut self, cmd: &FinCommand, time_usec_echo: u64) {
         self.commands += 1;
+        let cmd = &self.cfg.faults.apply(cmd, self.board.trim_rad());
         match self.cfg.protocol {
             WireProtocol::Postcard => self.queue_postcard(&Message::FinCommand(*cmd)),
             WireProtocol::Mavlink => {
@@ -260,6 +306,52 @@ impl Emu<'_> {
                 self.queue_mavlink(&MavMessage::HIL_ACTUATOR_CONTROLS(a));
             }
         }
+    }
+
+    fn log_ack(&self, a: &ActuatorTestAck) {
+        self.log(format_args!(
+            "actuator test of {}: {}",
+            match a.fin {
+                0..=3 => format!("fin {}", crate::board::FIN_NAMES[usize::from(a.fin)]),
+                _ => "the controller".to_string(),
+            },
+            match a.result {
+                0 => "accepted",
+                1 => "refused: launched",
+                2 => "refused: failsafe",
+                _ => "refused: not in rate damping",
+            }
+        ));
+    }
+
+    /// A MAVLink COMMAND_LONG: an actuator test answered with its COMMAND_ACK, an invalid
+    /// one with FAILED, any other command with UNSUPPORTED.
+    fn on_command_long(&mut self, c: &COMMAND_LONG_DATA, now_us: u64, arrival: Instant) {
+        let ack = match command_long_to_actuator_test(c) {
+            Ok(t) => {
+                let a = self.board.on_actuator_test(&t, now_us);
+                self.log_ack(&a);
+                actuator_test_ack_to_command_ack(&a)
+            }
+            Err(e) => {
+                self.log(format_args!("COMMAND_LONG refused: {e}"));
+                COMMAND_ACK_DATA {
+                    command: c.command,
+                    result: if c.command == MavCmd::MAV_CMD_ACTUATOR_TEST {
+                        MavResult::MAV_RESULT_FAILED
+                    } else {
+                        MavResult::MAV_RESULT_UNSUPPORTED
+                    },
+                    progress: 0,
+                    result_param2: 0,
+                    target_system: HOST_SYSTEM_ID,
+                    target_component: HOST_COMPONENT_ID,
+                }
+            }
+        };
+        self.wait_latency(arrival);
+        self.queue_mavlink(&MavMessage::COMMAND_ACK(ack));
+        self.send_bytes();
     }
 
     fn queue_heartbeat(&mut self, now: Instant) {
@@ -352,11 +444,20 @@ impl Emu<'_> {
                     if was_failsafe && !self.board.in_failsafe() {
                         self.log(format_args!("frames resumed: failsafe left"));
                     }
-                    if let Some(Message::FinCommand(c)) = reply {
-                        self.after_frame();
-                        self.wait_latency(arrival);
-                        self.queue_command(&c, 0);
-                        self.send_bytes();
+                    match reply {
+                        Some(Message::FinCommand(c)) => {
+                            self.after_frame();
+                            self.wait_latency(arrival);
+                            self.queue_command(&c, 0);
+                            self.send_bytes();
+                        }
+                        Some(Message::ActuatorTestAck(a)) => {
+                            self.log_ack(&a);
+                            self.wait_latency(arrival);
+                            self.queue_postcard(&Message::ActuatorTestAck(a));
+                            self.send_bytes();
+                        }
+                        _ => {}
                     }
                 }
             }
@@ -373,7 +474,9 @@ impl Emu<'_> {
                         }
                     };
                     self.heard_from_host(arrival);
-                    if let MavMessage::HIL_SENSOR(h) = m {
+                    if let MavMessage::COMMAND_LONG(c) = &m {
+                        self.on_command_long(c, now_us, arrival);
+                    } else if let MavMessage::HIL_SENSOR(h) = m {
                         let f = hil_sensor_to_sensor_frame(&h, self.mav_in_count);
                         self.mav_in_count = self.mav_in_count.wrapping_add(1);
                         self.mav_last_time_usec = h.time_usec;
@@ -762,5 +865,88 @@ mod tests {
         assert_eq!("postcard".parse(), Ok(WireProtocol::Postcard));
         assert_eq!("mavlink".parse(), Ok(WireProtocol::Mavlink));
         assert!("mav".parse::<WireProtocol>().is_err());
+    }
+}
+
+/// `--trim-deg a,b,c,d`: four trims in degrees, fins A-D, as radians.
+pub fn parse_trims_deg(s: &str) -> Result<[f32; 4], String> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [a, b, c, d] = v.as_slice() else {
+        return Err(format!(
+            "trims must be four angles a,b,c,d in degrees (fins A-D), got `{s}`"
+        ));
+    };
+    let deg = |x: &str| {
+        x.parse::<f32>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .map(f32::to_radians)
+            .ok_or_else(|| format!("trim `{x}` is not a finite number of degrees"))
+    };
+    Ok([deg(a)?, deg(b)?, deg(c)?, deg(d)?])
+}
+
+/// A fin letter (A-D, either case) as its index.
+pub fn parse_fin(s: &str) -> Result<usize, String> {
+    match s.trim() {
+        "A" | "a" => Ok(0),
+        "B" | "b" => Ok(1),
+        "C" | "c" => Ok(2),
+        "D" | "d" => Ok(3),
+        o => Err(format!("fin must be A, B, C or D, got `{o}`")),
+    }
+}
+
+/// `--short-fin C:0.5`: a fin and the fraction of its travel it reaches (0 < k <= 1).
+pub fn parse_short_fin(s: &str) -> Result<(usize, f32), String> {
+    let (fin, k) = s
+        .split_once(':')
+        .ok_or_else(|| format!("short fin must be FIN:FRACTION (e.g. C:0.5), got `{s}`"))?;
+    let k: f32 = k
+        .trim()
+        .parse()
+        .ok()
+        .filter(|k: &f32| *k > 0.0 && *k <= 1.0)
+        .ok_or_else(|| format!("travel fraction `{k}` must be a number in (0, 1]"))?;
+    Ok((parse_fin(fin)?, k))
+}
+
+#[cfg(test)]
+mod fault_tests {
+    use super::*;
+
+    #[test]
+    fn faults_flip_or_shorten_the_reported_angle_about_the_trim() {
+        let trims = [0.01, 0.02, 0.0, 0.0];
+        let cmd = FinCommand {
+            seq: 5,
+            fin_rad: [0.2, 0.2, 0.2, -0.1],
+            flags: status::ACTUATOR_TEST,
+        };
+        assert_eq!(BoardFaults::default().apply(&cmd, trims), cmd);
+        let mut f = BoardFaults::default();
+        f.reversed[0] = true;
+        f.travel_scale[1] = 0.5;
+        let out = f.apply(&cmd, trims);
+        assert_eq!((out.seq, out.flags), (5, status::ACTUATOR_TEST));
+        assert_eq!(out.fin_rad[0], -0.2);
+        assert!((out.fin_rad[1] - (0.02 + 0.5 * 0.18)).abs() < 1e-7);
+        assert_eq!(&out.fin_rad[2..], &cmd.fin_rad[2..]);
+    }
+
+    #[test]
+    fn fault_and_trim_flags_parse_and_name_what_is_wrong() {
+        let t = parse_trims_deg("1, -2,0,3").unwrap();
+        assert!((t[1] + 2f32.to_radians()).abs() < 1e-7);
+        assert!(parse_trims_deg("1,2,3")
+            .unwrap_err()
+            .contains("four angles"));
+        assert!(parse_trims_deg("1,2,x,3").unwrap_err().contains("`x`"));
+        assert_eq!(parse_fin("b"), Ok(1));
+        assert!(parse_fin("E").unwrap_err().contains("A, B, C or D"));
+        assert_eq!(parse_short_fin("C:0.5"), Ok((2, 0.5)));
+        assert!(parse_short_fin("C:1.5").is_err());
+        assert!(parse_short_fin("C").is_err());
+        assert!(parse_short_fin("C:nan").is_err());
     }
 }

@@ -6,7 +6,7 @@
 //! - [`recovery`]: apogee detection (barometer while coasting, timer backup), the deploy output.
 //! - [`sequence`]: the fixed-capacity tilt-sequence table and its CSV parser.
 //! - [`board`]: [`Board`] ties them together behind the protocol's messages, with the
-//!   failsafe timer, heartbeat and counters.
+//!   failsafe timer, heartbeat and counters, the servo trims and the pad's actuator tests.
 //! - `emu` (feature `std`): the emulator's link loop (postcard or MAVLink) around [`Board`].
 #![no_std]
 
@@ -22,7 +22,7 @@ pub mod sequence;
 #[cfg(feature = "std")]
 pub mod emu;
 
-pub use board::{Board, BoardConfig, Counters, HelloError};
+pub use board::{Board, BoardConfig, ConfigError, Counters, HelloError, MAX_TRIM_RAD};
 pub use controller::{Gains, Mode};
 pub use launch::{LaunchConfig, LaunchDetector};
 pub use recovery::{ApogeeConfig, ApogeeDetector, DeployReason};

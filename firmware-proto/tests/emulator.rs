@@ -712,3 +712,48 @@ fn the_binary_refuses_a_bad_sequence_file_with_its_line() {
     assert_eq!(out.status.code(), Some(2));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_binary_refuses_a_trim_beyond_the_limit_and_bad_fault_flags_with_exit_2() {
+    let run = |extra: &[&str]| {
+        board_emu()
+            .args(["--link", "udpin:127.0.0.1:0", "--protocol", "postcard"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--trim-deg", "0,0,-4.5,0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--trim-deg: trim of fin C is -4.500 deg: the maximum is 3.0 deg either way"),
+        "{err}"
+    );
+    let out = run(&["--trim-deg", "1,2,3"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("four angles"));
+    let out = run(&["--reverse-fin", "E"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--reverse-fin: fin must be A, B, C or D")
+    );
+    let out = run(&["--short-fin", "B:0"]);
+    assert_eq!(out.status.code(), Some(2));
+    // Within the limit it runs (and stops after --max-seconds).
+    let out = run(&[
+        "--trim-deg",
+        "-3,0.5,0,3",
+        "--reverse-fin",
+        "b",
+        "--short-fin",
+        "C:0.5",
+        "--max-seconds",
+        "0.2",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

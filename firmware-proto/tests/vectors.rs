@@ -13,6 +13,20 @@ fn vector(name: &str) -> (Message, Vec<u8>) {
         .unwrap_or_else(|| panic!("no vector {name}"))
 }
 
+/// `n` frames at 500 Hz of a 4 g boost (the launch is detected after 20 ms).
+fn fly(b: &mut Board, n: u32) {
+    for k in 0..n {
+        let f = SensorFrame {
+            seq: k,
+            time_us: u64::from(k) * 2000,
+            fresh: fresh::ALL,
+            accel_mps2: [40.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        b.on_sensor_frame(&f, u64::from(k) * 2000);
+    }
+}
+
 fn encoded(m: &Message) -> Vec<u8> {
     let mut out = [0u8; MAX_FRAME_LEN];
     let n = encode(m, &mut out).unwrap();
@@ -97,20 +111,31 @@ fn the_golden_board_heartbeat_is_what_a_damping_board_sends() {
         mode: Mode::RateDamping,
         ..Default::default()
     });
-    for k in 0..6000u32 {
-        let f = SensorFrame {
-            seq: k,
-            time_us: u64::from(k) * 2000,
-            fresh: fresh::ALL,
-            accel_mps2: [40.0, 0.0, 0.0],
-            ..Default::default()
-        };
-        b.on_sensor_frame(&f, u64::from(k) * 2000);
-    }
+    fly(&mut b, 6000);
     for _ in 0..3 {
         b.note_rejected();
     }
     let hb = b.heartbeat(12_345_000);
     assert_eq!(hb.flags, status::LAUNCHED | status::CLOSED_LOOP);
     assert_eq!(encoded(&Message::Heartbeat(hb)), want);
+}
+
+#[test]
+fn the_golden_actuator_test_is_answered_with_the_golden_ack_on_the_pad_only() {
+    let (test, _) = vector("actuator_test_fin_b_full_travel");
+    let (_, accepted) = vector("actuator_test_ack_accepted");
+    let mut b = Board::new(BoardConfig::default());
+    let Some(ack) = b.on_message(&test, 0) else {
+        panic!("no answer")
+    };
+    assert_eq!(encoded(&ack), accepted);
+    // After a launch the board refuses, as the other golden ack says (for fin A).
+    let (_, refused) = vector("actuator_test_ack_refused_launched");
+    fly(&mut b, 40);
+    let Message::ActuatorTest(mut t) = test else {
+        unreachable!()
+    };
+    t.fin = 0;
+    let ack = b.on_message(&Message::ActuatorTest(t), 100_000).unwrap();
+    assert_eq!(encoded(&ack), refused);
 }

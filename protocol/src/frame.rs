@@ -29,7 +29,7 @@ use core::fmt;
 
 use crc::{Crc, CRC_32_ISO_HDLC};
 
-use crate::message::Message;
+use crate::message::{InvalidValue, Message};
 
 /// Largest frame on the wire, delimiter included (both sides size their buffers by it).
 ///
@@ -83,6 +83,10 @@ pub enum FrameError {
     /// variant, truncated message, trailing bytes, a varint that is too long for its type or
     /// not in its shortest form. Points at an encoder bug or a version mismatch.
     Malformed,
+    /// A canonical message with a field value it may not carry (an actuator test's fin index
+    /// out of range, a NaN target, ...: [`Message::check`]). [`encode`] refuses such a
+    /// message too.
+    Invalid(InvalidValue),
 }
 
 impl fmt::Display for FrameError {
@@ -93,6 +97,7 @@ impl fmt::Display for FrameError {
             FrameError::Cobs => "invalid COBS encoding",
             FrameError::Crc => "CRC mismatch (or frame too short for a CRC)",
             FrameError::Malformed => "CRC valid but not a protocol message (unknown variant, bad varint or trailing bytes)",
+            FrameError::Invalid(v) => return write!(f, "invalid value: {v}"),
         })
     }
 }
@@ -103,6 +108,7 @@ impl std::error::Error for FrameError {}
 /// Encodes `msg` as one complete frame (delimiter included) at the start of `out` and returns
 /// the number of bytes written. Never allocates; `out` of [`MAX_FRAME_LEN`] bytes always fits.
 pub fn encode(msg: &Message, out: &mut [u8]) -> Result<usize, FrameError> {
+    msg.check().map_err(FrameError::Invalid)?;
     let mut raw = [0u8; MAX_RAW_LEN];
     let raw_len = postcard::to_slice_crc32(msg, &mut raw, CRC.digest())
         .map_err(|_| FrameError::BufferTooSmall)?
@@ -215,12 +221,14 @@ fn decode_chunk(buf: &mut [u8]) -> Result<Message, FrameError> {
     // encoder bug shows up as `Malformed` instead of passing silently.
     let mut again = [0u8; MAX_RAW_LEN];
     match postcard::to_slice(&msg, &mut again) {
-        Ok(canonical) if *canonical == *body => Ok(msg),
-        _ => Err(FrameError::Malformed),
+        Ok(canonical) if *canonical == *body => {}
+        _ => return Err(FrameError::Malformed),
     }
+    msg.check().map_err(FrameError::Invalid)?;
+    Ok(msg)
 }
 
-/// Counters of a [`Decoder`]: every chunk lands in exactly one of the first five.
+/// Counters of a [`Decoder`]: every chunk lands in exactly one of the first six.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DecoderStats {
     /// Frames decoded.
@@ -233,6 +241,8 @@ pub struct DecoderStats {
     pub oversize: u64,
     /// Chunks with a valid CRC that were not a `Message`.
     pub malformed: u64,
+    /// Canonical messages with a value out of range ([`FrameError::Invalid`]).
+    pub invalid: u64,
     /// Every byte pushed, delimiters included.
     pub bytes: u64,
 }
@@ -240,7 +250,7 @@ pub struct DecoderStats {
 impl DecoderStats {
     /// All rejected chunks (what the board reports as `Heartbeat::frames_rejected`).
     pub fn errors(&self) -> u64 {
-        self.crc_errors + self.cobs_errors + self.oversize + self.malformed
+        self.crc_errors + self.cobs_errors + self.oversize + self.malformed + self.invalid
     }
 }
 
@@ -273,6 +283,7 @@ impl Decoder {
                 cobs_errors: 0,
                 oversize: 0,
                 malformed: 0,
+                invalid: 0,
                 bytes: 0,
             },
         }
@@ -291,6 +302,7 @@ impl Decoder {
                 Ok(_) => self.stats.frames_ok += 1,
                 Err(FrameError::Cobs) => self.stats.cobs_errors += 1,
                 Err(FrameError::Crc) => self.stats.crc_errors += 1,
+                Err(FrameError::Invalid(_)) => self.stats.invalid += 1,
                 Err(_) => self.stats.malformed += 1,
             }
             return Some(result);

@@ -1,6 +1,7 @@
 //! Wire format shared by `sim-host` and the nose-cone unit (`no_std`).
 //!
-//! - [`message`]: the messages (sensor frame, fin command, hello, heartbeat).
+//! - [`message`]: the messages (sensor frame, fin command, hello, heartbeat, and the pad's
+//!   actuator test with its answer).
 //! - [`frame`]: postcard + CRC32 + COBS framing and a resynchronising stream decoder.
 //! - [`handshake`]: the version check of the `Hello` exchange.
 //! - [`vectors`]: the parser of the golden test vectors in `protocol/vectors/frames.txt`.

@@ -24,14 +24,17 @@
 use std::vec::Vec;
 
 pub use ::mavlink::dialects::common::{
-    HilActuatorControlsFlags, HilSensorUpdatedFlags, MavAutopilot, MavMessage, MavModeFlag,
-    MavState, MavType, HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA,
-    HIL_STATE_QUATERNION_DATA,
+    HilActuatorControlsFlags, HilSensorUpdatedFlags, MavAutopilot, MavCmd, MavMessage, MavModeFlag,
+    MavResult, MavState, MavType, COMMAND_ACK_DATA, COMMAND_LONG_DATA, HEARTBEAT_DATA,
+    HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, HIL_STATE_QUATERNION_DATA,
 };
 pub use ::mavlink::MavHeader;
 use ::mavlink::{MAVLinkV2MessageRaw, MavlinkVersion, Message as _};
 
-use crate::message::{fresh, status, FinCommand, Heartbeat, SensorFrame};
+use crate::message::{
+    actuator_test, fresh, status, ActuatorTest, ActuatorTestAck, FinCommand, Heartbeat,
+    InvalidValue, SensorFrame,
+};
 
 /// The board's MAVLink system id.
 pub const BOARD_SYSTEM_ID: u8 = 1;
@@ -351,6 +354,161 @@ pub fn hil_state_quaternion_to_truth(h: &HIL_STATE_QUATERNION_DATA) -> TruthStat
         ind_airspeed_mps: (f64::from(h.ind_airspeed) / 100.0) as f32,
         true_airspeed_mps: (f64::from(h.true_airspeed) / 100.0) as f32,
     }
+}
+
+/// COMMAND_LONG `param5` (ACTUATOR_OUTPUT_FUNCTION) of fin A's actuator test:
+/// ACTUATOR_OUTPUT_FUNCTION_SERVO1; fins B, C, D are SERVO2..SERVO4 (34..36).
+pub const SERVO1_OUTPUT_FUNCTION: u8 = 33;
+/// COMMAND_LONG `param5` of the controller check (our extension):
+/// ACTUATOR_OUTPUT_FUNCTION_NONE, "no single output": the controller drives all four fins.
+pub const CONTROLLER_OUTPUT_FUNCTION: u8 = 0;
+
+/// Why a COMMAND_LONG or COMMAND_ACK is not an actuator test (request or answer) we take.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ActuatorTestError {
+    /// Another command than MAV_CMD_ACTUATOR_TEST (its id).
+    OtherCommand(u32),
+    /// `param5` is neither SERVO1..SERVO4 (33..=36) nor NONE (0, the controller check).
+    OutputFunction(f32),
+    /// `param2` (the timeout, s) is NaN, negative or longer than the maximum hold.
+    Timeout(f32),
+    /// A COMMAND_ACK result this mapping does not use (e.g. FAILED, IN_PROGRESS).
+    Result(MavResult),
+    /// The fields map to values the postcard message may not carry either.
+    Invalid(InvalidValue),
+}
+
+impl core::fmt::Display for ActuatorTestError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ActuatorTestError::OtherCommand(c) => {
+                write!(f, "command {c} is not MAV_CMD_ACTUATOR_TEST (310)")
+            }
+            ActuatorTestError::OutputFunction(p) => write!(
+                f,
+                "actuator test param5 {p}: the fins are outputs SERVO1..SERVO4 (33..36), the controller check 0"
+            ),
+            ActuatorTestError::Timeout(t) => write!(
+                f,
+                "actuator test timeout {t} s: must be 0..={} s",
+                f32::from(actuator_test::MAX_HOLD_MS) / 1000.0
+            ),
+            ActuatorTestError::Result(r) => write!(f, "actuator test answered {r:?}"),
+            ActuatorTestError::Invalid(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+impl std::error::Error for ActuatorTestError {}
+
+/// ActuatorTest to COMMAND_LONG MAV_CMD_ACTUATOR_TEST (310) for the board: `param1` = the
+/// target (-1..1), `param2` = the hold (timeout) in s, `param5` = the output function (fin A-D
+/// = SERVO1..SERVO4 = 33..36, the controller check 0); the other params 0, confirmation 0.
+pub fn actuator_test_to_command_long(t: &ActuatorTest) -> COMMAND_LONG_DATA {
+    let function = if t.fin >= actuator_test::CONTROLLER {
+        CONTROLLER_OUTPUT_FUNCTION
+    } else {
+        SERVO1_OUTPUT_FUNCTION + t.fin
+    };
+    COMMAND_LONG_DATA {
+        param1: t.target,
+        param2: f32::from(t.hold_ms) / 1000.0,
+        param3: 0.0,
+        param4: 0.0,
+        param5: f32::from(function),
+        param6: 0.0,
+        param7: 0.0,
+        command: MavCmd::MAV_CMD_ACTUATOR_TEST,
+        target_system: BOARD_SYSTEM_ID,
+        target_component: BOARD_COMPONENT_ID,
+        confirmation: 0,
+    }
+}
+
+/// COMMAND_LONG MAV_CMD_ACTUATOR_TEST to an ActuatorTest: the inverse of
+/// [`actuator_test_to_command_long`] (the timeout rounded to the ms). Refuses another
+/// command, an output function other than SERVO1..SERVO4 or NONE, a timeout that is NaN,
+/// negative or above 10 s, and a target out of -1..=1 (NaN included), without panicking.
+pub fn command_long_to_actuator_test(
+    c: &COMMAND_LONG_DATA,
+) -> Result<ActuatorTest, ActuatorTestError> {
+    if c.command != MavCmd::MAV_CMD_ACTUATOR_TEST {
+        return Err(ActuatorTestError::OtherCommand(c.command as u32));
+    }
+    let p5 = c.param5;
+    let servo1 = f32::from(SERVO1_OUTPUT_FUNCTION);
+    let fin = if p5 == f32::from(CONTROLLER_OUTPUT_FUNCTION) {
+        actuator_test::CONTROLLER
+    } else if (servo1..servo1 + f32::from(actuator_test::FIN_COUNT)).contains(&p5)
+        && p5.fract() == 0.0
+    {
+        (p5 - servo1) as u8
+    } else {
+        return Err(ActuatorTestError::OutputFunction(p5));
+    };
+    let max_s = f32::from(actuator_test::MAX_HOLD_MS) / 1000.0;
+    let t = c.param2;
+    if !(0.0..=max_s).contains(&t) {
+        return Err(ActuatorTestError::Timeout(t));
+    }
+    let test = ActuatorTest {
+        fin,
+        target: c.param1,
+        hold_ms: (t * 1000.0).round() as u16,
+    };
+    test.check().map_err(ActuatorTestError::Invalid)?;
+    Ok(test)
+}
+
+/// The COMMAND_ACK result of an ActuatorTestAck code: ACCEPTED; DENIED (launched: for the
+/// rest of the flight); TEMPORARILY_REJECTED (failsafe: until frames resume); UNSUPPORTED
+/// (controller check on a board not in rate damping).
+fn mav_result(code: u8) -> MavResult {
+    use actuator_test::result::*;
+    match code {
+        ACCEPTED => MavResult::MAV_RESULT_ACCEPTED,
+        REFUSED_LAUNCHED => MavResult::MAV_RESULT_DENIED,
+        REFUSED_FAILSAFE => MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+        _ => MavResult::MAV_RESULT_UNSUPPORTED,
+    }
+}
+
+/// ActuatorTestAck to the board's COMMAND_ACK: `command` 310, `result` per the code (see
+/// `mav_result`: ACCEPTED, DENIED, TEMPORARILY_REJECTED, UNSUPPORTED), `result_param2` = the
+/// request's fin (0..=4), `progress` 0, addressed to the host (255/190).
+pub fn actuator_test_ack_to_command_ack(a: &ActuatorTestAck) -> COMMAND_ACK_DATA {
+    COMMAND_ACK_DATA {
+        command: MavCmd::MAV_CMD_ACTUATOR_TEST,
+        result: mav_result(a.result),
+        progress: 0,
+        result_param2: i32::from(a.fin),
+        target_system: HOST_SYSTEM_ID,
+        target_component: HOST_COMPONENT_ID,
+    }
+}
+
+/// COMMAND_ACK of MAV_CMD_ACTUATOR_TEST to an ActuatorTestAck (the inverse of
+/// [`actuator_test_ack_to_command_ack`]); another command, another result or a fin out of
+/// range is an error.
+pub fn command_ack_to_actuator_test_ack(
+    c: &COMMAND_ACK_DATA,
+) -> Result<ActuatorTestAck, ActuatorTestError> {
+    use actuator_test::result::*;
+    if c.command != MavCmd::MAV_CMD_ACTUATOR_TEST {
+        return Err(ActuatorTestError::OtherCommand(c.command as u32));
+    }
+    let result = match c.result {
+        MavResult::MAV_RESULT_ACCEPTED => ACCEPTED,
+        MavResult::MAV_RESULT_DENIED => REFUSED_LAUNCHED,
+        MavResult::MAV_RESULT_TEMPORARILY_REJECTED => REFUSED_FAILSAFE,
+        MavResult::MAV_RESULT_UNSUPPORTED => REFUSED_NOT_DAMPING,
+        other => return Err(ActuatorTestError::Result(other)),
+    };
+    let fin = u8::try_from(c.result_param2)
+        .map_err(|_| ActuatorTestError::Invalid(InvalidValue::Fin(u8::MAX)))?;
+    let ack = ActuatorTestAck { fin, result };
+    ack.check().map_err(ActuatorTestError::Invalid)?;
+    Ok(ack)
 }
 
 /// Appends `msg` as one unsigned MAVLink 2 frame to `out`; returns the bytes appended.

@@ -1,7 +1,7 @@
 //! Framing: round trips, split input, garbage, corruption, truncation, oversize.
 mod common;
 
-use common::{frame, golden, largest, same, Rng};
+use common::{frame, frame_unchecked, golden, largest, same, Rng};
 use protocol::frame::{decode, encode, Decoder, FrameError, LARGEST_V1_FRAME_LEN, MAX_FRAME_LEN};
 use protocol::message::{FinCommand, Heartbeat, Message, SensorFrame};
 
@@ -50,7 +50,7 @@ fn round_trip_of_every_message_with_edge_values() {
 fn every_message_fits_and_the_frame_sizes_are_as_documented() {
     // Worst-case frame bytes on the wire (delimiter included) per message type.
     let sizes: Vec<usize> = largest().iter().map(|m| frame(m).len()).collect();
-    assert_eq!(sizes, [26, LARGEST_V1_FRAME_LEN, 29, 24]);
+    assert_eq!(sizes, [26, LARGEST_V1_FRAME_LEN, 29, 24, 14, 9]);
     assert_eq!(LARGEST_V1_FRAME_LEN, 67);
     assert!(sizes.iter().all(|&n| n <= MAX_FRAME_LEN));
     // Typical sizes (small varints) for the README.
@@ -287,4 +287,68 @@ fn the_largest_valid_chunk_fits_the_decoder() {
     assert_eq!(got[1], Ok(msg));
     let mut out = [0u8; MAX_FRAME_LEN];
     assert_eq!(encode(&msg, &mut out), Ok(LARGEST_V1_FRAME_LEN));
+}
+
+#[test]
+fn actuator_tests_out_of_range_are_refused_by_both_decoders_and_the_encoder() {
+    use protocol::message::{actuator_test, ActuatorTest, InvalidValue};
+    let ok = ActuatorTest {
+        fin: 0,
+        target: 1.0,
+        hold_ms: 10,
+    };
+    let bad = [
+        (ActuatorTest { fin: 5, ..ok }, InvalidValue::Fin(5)),
+        (ActuatorTest { fin: 255, ..ok }, InvalidValue::Fin(255)),
+        (
+            ActuatorTest {
+                target: f32::NAN,
+                ..ok
+            },
+            InvalidValue::Target,
+        ),
+        (
+            ActuatorTest {
+                target: -1.0001,
+                ..ok
+            },
+            InvalidValue::Target,
+        ),
+        (
+            ActuatorTest {
+                target: f32::INFINITY,
+                ..ok
+            },
+            InvalidValue::Target,
+        ),
+        (
+            ActuatorTest {
+                fin: actuator_test::CONTROLLER,
+                ..ok
+            },
+            InvalidValue::Target,
+        ),
+        (
+            ActuatorTest {
+                hold_ms: actuator_test::MAX_HOLD_MS + 1,
+                ..ok
+            },
+            InvalidValue::HoldMs(actuator_test::MAX_HOLD_MS + 1),
+        ),
+    ];
+    let mut out = [0u8; MAX_FRAME_LEN];
+    for (t, why) in bad {
+        let m = Message::ActuatorTest(t);
+        assert_eq!(encode(&m, &mut out), Err(FrameError::Invalid(why)), "{t:?}");
+        // The same bytes with a valid CRC, as a buggy or hostile peer would send them.
+        let f = frame_unchecked(&m);
+        assert_eq!(decode(&f), Err(FrameError::Invalid(why)), "{t:?}");
+        let mut d = Decoder::new();
+        assert_eq!(feed(&mut d, &f), vec![Err(FrameError::Invalid(why))]);
+        assert_eq!((d.stats().invalid, d.stats().errors()), (1, 1));
+        assert!(FrameError::Invalid(why)
+            .to_string()
+            .starts_with("invalid value: "));
+    }
+    assert!(encode(&Message::ActuatorTest(ok), &mut out).is_ok());
 }

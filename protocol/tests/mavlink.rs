@@ -7,7 +7,10 @@ use std::fmt::Write as _;
 
 use common::{golden, Rng};
 use protocol::mavlink::*;
-use protocol::message::{fresh, status, FinCommand, Heartbeat, Message, SensorFrame};
+use protocol::message::{
+    actuator_test, fresh, status, ActuatorTest, ActuatorTestAck, FinCommand, Heartbeat,
+    InvalidValue, Message, SensorFrame,
+};
 use protocol::vectors::{parse_hex, records, write_hex};
 
 const PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/vectors/mavlink.txt");
@@ -48,6 +51,15 @@ fn mavlink_golden() -> Vec<(&'static str, u8, u8, u8, MavMessage)> {
         unreachable!()
     };
     let Message::Heartbeat(hb) = golden_msg("heartbeat_board") else {
+        unreachable!()
+    };
+    let Message::ActuatorTest(test) = golden_msg("actuator_test_fin_b_full_travel") else {
+        unreachable!()
+    };
+    let Message::ActuatorTestAck(ack) = golden_msg("actuator_test_ack_accepted") else {
+        unreachable!()
+    };
+    let Message::ActuatorTest(check) = golden_msg("actuator_test_controller_check") else {
         unreachable!()
     };
     vec![
@@ -104,6 +116,27 @@ fn mavlink_golden() -> Vec<(&'static str, u8, u8, u8, MavMessage)> {
             HOST_SYSTEM_ID,
             HOST_COMPONENT_ID,
             MavMessage::HIL_STATE_QUATERNION(truth_to_hil_state_quaternion(&truth())),
+        ),
+        (
+            "command_long_actuator_test_fin_b",
+            9,
+            HOST_SYSTEM_ID,
+            HOST_COMPONENT_ID,
+            MavMessage::COMMAND_LONG(actuator_test_to_command_long(&test)),
+        ),
+        (
+            "command_long_controller_check",
+            10,
+            HOST_SYSTEM_ID,
+            HOST_COMPONENT_ID,
+            MavMessage::COMMAND_LONG(actuator_test_to_command_long(&check)),
+        ),
+        (
+            "command_ack_actuator_test_accepted",
+            11,
+            BOARD_SYSTEM_ID,
+            BOARD_COMPONENT_ID,
+            MavMessage::COMMAND_ACK(actuator_test_ack_to_command_ack(&ack)),
         ),
     ]
 }
@@ -396,9 +429,14 @@ fn hil_state_quaternion_units_saturation_and_round_trip() {
 }
 
 fn frames_stream() -> (Vec<u8>, Vec<MavMessage>) {
+    frames_stream_of(|_| true)
+}
+
+/// The golden frames whose names `keep` takes, back to back.
+fn frames_stream_of(keep: impl Fn(&str) -> bool) -> (Vec<u8>, Vec<MavMessage>) {
     let mut s = Vec::new();
     let mut msgs = Vec::new();
-    for (_, seq, sys, comp, msg) in mavlink_golden() {
+    for (_, seq, sys, comp, msg) in mavlink_golden().into_iter().filter(|g| keep(g.0)) {
         encode_mavlink(&msg, seq, sys, comp, &mut s);
         msgs.push(msg);
     }
@@ -443,7 +481,8 @@ fn parser_survives_garbage_and_splits() {
 
 #[test]
 fn parser_counts_crc_errors_and_resyncs() {
-    let (frames, msgs) = frames_stream();
+    // The HIL frames only: the bogus length below must claim more than all that follows.
+    let (frames, msgs) = frames_stream_of(|n| !n.starts_with("command_"));
     let first_len = usize::from(frames[1]) + 12;
     // Corrupt a payload byte of the first frame (HIL_SENSOR): one CRC error, the rest decode.
     let mut s = frames.clone();
@@ -544,4 +583,130 @@ fn parser_fuzz_without_panic() {
     assert!(total >= 1_000_000);
     assert_eq!(p.stats().bytes as usize, total);
     assert!(ok >= 100 * 4, "valid frames found amid garbage: {ok}");
+}
+
+#[test]
+fn actuator_test_maps_to_command_long_and_back() {
+    let t = ActuatorTest {
+        fin: 2,
+        target: -0.25,
+        hold_ms: 750,
+    };
+    let c = actuator_test_to_command_long(&t);
+    assert_eq!(c.command, MavCmd::MAV_CMD_ACTUATOR_TEST);
+    assert_eq!(c.command as u32, 310);
+    assert_eq!((c.param1, c.param2, c.param5), (-0.25, 0.75, 35.0)); // fin C = SERVO3
+    assert_eq!(
+        (c.target_system, c.target_component),
+        (BOARD_SYSTEM_ID, BOARD_COMPONENT_ID)
+    );
+    assert_eq!(command_long_to_actuator_test(&c), Ok(t));
+    for fin in 0..=actuator_test::CONTROLLER {
+        let target = if fin == actuator_test::CONTROLLER {
+            0.0
+        } else {
+            1.0
+        };
+        let t = ActuatorTest {
+            fin,
+            target,
+            hold_ms: actuator_test::MAX_HOLD_MS,
+        };
+        assert_eq!(
+            command_long_to_actuator_test(&actuator_test_to_command_long(&t)),
+            Ok(t)
+        );
+    }
+    assert_eq!(
+        actuator_test_to_command_long(&ActuatorTest {
+            fin: actuator_test::CONTROLLER,
+            ..t
+        })
+        .param5,
+        0.0
+    );
+    for code in 0..=actuator_test::result::LAST {
+        for fin in 0..=actuator_test::CONTROLLER {
+            let a = ActuatorTestAck { fin, result: code };
+            let m = actuator_test_ack_to_command_ack(&a);
+            assert_eq!(m.result_param2, i32::from(fin));
+            assert_eq!(command_ack_to_actuator_test_ack(&m), Ok(a));
+        }
+    }
+    let refused = actuator_test_ack_to_command_ack(&ActuatorTestAck {
+        fin: 0,
+        result: actuator_test::result::REFUSED_LAUNCHED,
+    });
+    assert_eq!(refused.result, MavResult::MAV_RESULT_DENIED);
+}
+
+#[test]
+fn bad_actuator_tests_are_refused_without_panicking() {
+    let good = actuator_test_to_command_long(&ActuatorTest {
+        fin: 0,
+        target: 0.5,
+        hold_ms: 100,
+    });
+    let with = |f: &dyn Fn(&mut COMMAND_LONG_DATA)| {
+        let mut c = good.clone();
+        f(&mut c);
+        command_long_to_actuator_test(&c)
+    };
+    assert_eq!(
+        with(&|c| c.param1 = f32::NAN),
+        Err(ActuatorTestError::Invalid(InvalidValue::Target))
+    );
+    assert_eq!(
+        with(&|c| c.param1 = 1.5),
+        Err(ActuatorTestError::Invalid(InvalidValue::Target))
+    );
+    for p5 in [1.0, 32.0, 37.0, 33.5, f32::NAN, -1.0, f32::INFINITY] {
+        assert!(
+            matches!(
+                with(&|c| c.param5 = p5),
+                Err(ActuatorTestError::OutputFunction(_))
+            ),
+            "param5 {p5}"
+        );
+    }
+    for t in [f32::NAN, -0.1, 10.001, f32::INFINITY] {
+        assert!(
+            matches!(with(&|c| c.param2 = t), Err(ActuatorTestError::Timeout(_))),
+            "timeout {t}"
+        );
+    }
+    // The controller check takes no target.
+    assert_eq!(
+        with(&|c| c.param5 = 0.0),
+        Err(ActuatorTestError::Invalid(InvalidValue::Target))
+    );
+    assert_eq!(
+        with(&|c| c.command = MavCmd::MAV_CMD_DO_SET_SERVO),
+        Err(ActuatorTestError::OtherCommand(183))
+    );
+    let mut ack = actuator_test_ack_to_command_ack(&ActuatorTestAck::default());
+    ack.result_param2 = 9;
+    assert!(command_ack_to_actuator_test_ack(&ack).is_err());
+    ack.result_param2 = -1;
+    assert!(command_ack_to_actuator_test_ack(&ack).is_err());
+    ack.result_param2 = 0;
+    ack.result = MavResult::MAV_RESULT_IN_PROGRESS;
+    assert!(matches!(
+        command_ack_to_actuator_test_ack(&ack),
+        Err(ActuatorTestError::Result(_))
+    ));
+    // Random params never panic.
+    let mut rng = Rng(77);
+    for _ in 0..100_000 {
+        let mut c = good.clone();
+        c.param1 = f32::from_bits(rng.next_u64() as u32);
+        c.param2 = f32::from_bits(rng.next_u64() as u32);
+        c.param5 = match rng.below(3) {
+            0 => f32::from_bits(rng.next_u64() as u32),
+            _ => rng.below(40) as f32,
+        };
+        if let Ok(t) = command_long_to_actuator_test(&c) {
+            assert!(t.check().is_ok(), "{c:?}");
+        }
+    }
 }

@@ -6,10 +6,13 @@
 //! as soon as it overflows), empty chunks yield nothing.
 mod common;
 
-use common::{frame, same, Rng};
+use common::{frame, frame_unchecked, same, Rng};
 use proptest::prelude::*;
 use protocol::frame::{decode, Decoder, FrameError, MAX_FRAME_LEN};
-use protocol::message::{FinCommand, Heartbeat, Hello, Message, SensorFrame};
+use protocol::message::{
+    actuator_test, ActuatorTest, ActuatorTestAck, FinCommand, Heartbeat, Hello, Message,
+    SensorFrame,
+};
 
 fn f32_bits() -> BoxedStrategy<f32> {
     prop_oneof![
@@ -84,6 +87,23 @@ fn message() -> BoxedStrategy<Message> {
                 frames_received: rx,
                 frames_rejected: rej,
             })),
+        (0u8..4, -1.0f32..=1.0, 0..=actuator_test::MAX_HOLD_MS).prop_map(
+            |(fin, target, hold_ms)| Message::ActuatorTest(ActuatorTest {
+                fin,
+                target,
+                hold_ms
+            })
+        ),
+        (0..=actuator_test::MAX_HOLD_MS).prop_map(|hold_ms| Message::ActuatorTest(ActuatorTest {
+            fin: actuator_test::CONTROLLER,
+            target: 0.0,
+            hold_ms
+        })),
+        (
+            0u8..=actuator_test::CONTROLLER,
+            0u8..=actuator_test::result::LAST
+        )
+            .prop_map(|(fin, result)| Message::ActuatorTestAck(ActuatorTestAck { fin, result })),
     ]
     .boxed()
 }
@@ -220,6 +240,45 @@ proptest! {
             }
             prop_assert_eq!(one.is_ok(), flip.is_none());
         }
+    }
+
+    #[test]
+    fn actuator_tests_with_any_values_decode_iff_they_are_valid_and_never_panic(
+        fin in any::<u8>(),
+        target in f32_bits(),
+        hold_ms in any::<u16>(),
+        result in any::<u8>(),
+    ) {
+        let t = ActuatorTest { fin, target, hold_ms };
+        let valid = fin <= actuator_test::CONTROLLER
+            && (-1.0..=1.0).contains(&target)
+            && (fin < actuator_test::CONTROLLER || target == 0.0)
+            && hold_ms <= actuator_test::MAX_HOLD_MS;
+        let m = Message::ActuatorTest(t);
+        let f = frame_unchecked(&m);
+        let mut buf = [0u8; MAX_FRAME_LEN];
+        match decode(&f) {
+            Ok(back) => {
+                prop_assert!(valid, "accepted {:?}", t);
+                prop_assert!(same(&back, &m));
+                prop_assert!(protocol::encode(&m, &mut buf).is_ok());
+            }
+            Err(e) => {
+                prop_assert!(!valid, "refused {:?}: {:?}", t, e);
+                prop_assert!(matches!(e, FrameError::Invalid(_)), "{:?}", e);
+                prop_assert!(matches!(protocol::encode(&m, &mut buf), Err(FrameError::Invalid(_))));
+            }
+        }
+        // The stream decoder agrees and counts it as invalid.
+        let mut d = Decoder::new();
+        let mut got = Vec::new();
+        d.push_slice(&f, |r| got.push(r));
+        prop_assert_eq!(got.len(), 1);
+        prop_assert_eq!(d.stats().invalid, u64::from(!valid));
+        let a = ActuatorTestAck { fin, result };
+        let ok = fin <= actuator_test::CONTROLLER && result <= actuator_test::result::LAST;
+        let r = decode(&frame_unchecked(&Message::ActuatorTestAck(a)));
+        prop_assert_eq!(r.is_ok(), ok, "{:?}: {:?}", a, r);
     }
 }
 

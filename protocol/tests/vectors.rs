@@ -97,16 +97,18 @@ fn frames_txt_decodes_to_the_golden_messages_and_re_encodes_to_its_bytes() {
         assert_eq!(crc.len(), CRC_LEN);
     }
     // One vector per message type at least.
-    let mut kinds = [false; 4];
+    let mut kinds = [false; 6];
     for (_, msg, _) in &parsed {
         kinds[match msg {
             protocol::Message::Hello(_) => 0,
             protocol::Message::SensorFrame(_) => 1,
             protocol::Message::FinCommand(_) => 2,
             protocol::Message::Heartbeat(_) => 3,
+            protocol::Message::ActuatorTest(_) => 4,
+            protocol::Message::ActuatorTestAck(_) => 5,
         }] = true;
     }
-    assert_eq!(kinds, [true; 4]);
+    assert_eq!(kinds, [true; 6]);
     // The descriptions are the messages' Debug text.
     for v in vectors::try_parse(FILE) {
         let v = v.unwrap();

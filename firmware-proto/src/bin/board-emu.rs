@@ -4,17 +4,23 @@
 //! board-emu --link LINK --protocol postcard|mavlink [--mode neutral|sequence|damping]
 //!           [--sequence FILE] [--latency-us N] [--failsafe-ms N] [--gains kp,kq,kr]
 //!           [--max-fin-deg D] [--launch-threshold-mps2 A] [--launch-hold-ms N]
-//!           [--recovery] [--deploy-backup-s S] [--max-seconds S] [--quiet] [--verbose]
+//!           [--recovery] [--deploy-backup-s S] [--trim-deg A,B,C,D]
+//!           [--reverse-fin FIN]... [--short-fin FIN:FRACTION]... [--max-seconds S]
+//!           [--quiet] [--verbose]
 //! ```
+//!
+//! `--trim-deg` sets the servo trims of the board's configuration (at most 3 deg each: more
+//! is a configuration error, exit 2). `--reverse-fin` and `--short-fin` play a miswired or
+//! short servo, so that `sim-host preflight` can be seen to fail.
 //!
 //! It runs until `--max-seconds` pass, SIGINT/SIGTERM, or the link ends: a `tcpout` peer that
 //! closes, a serial device that vanishes (or a receive error on any link). `tcpin` serves one
 //! host connection after another and UDP links never end by themselves: a host may go away
 //! and come back. It then prints a one-line summary on stdout (unless `--quiet`). Exit
 //! status: 0 after a clean end, 1 when the link could not be opened or failed (a serial device
-//! that vanished), 2 for a bad command line or sequence file.
+//! that vanished), 2 for a bad command line, sequence file or configuration (a trim too large).
 use clap::{Parser, ValueEnum};
-use firmware_proto::emu::{self, EmuConfig, End, WireProtocol};
+use firmware_proto::emu::{self, BoardFaults, EmuConfig, End, WireProtocol};
 use firmware_proto::{BoardConfig, LaunchConfig, Mode};
 use protocol::link::LinkSpec;
 use std::process::ExitCode;
@@ -74,6 +80,15 @@ struct Args {
     /// The deploy timer backup, s after the detected launch (implies --recovery).
     #[arg(long, value_name = "S")]
     deploy_backup_s: Option<f64>,
+    /// Servo trims of fins A-D, deg (each at most 3 deg either way).
+    #[arg(long, value_name = "A,B,C,D", allow_hyphen_values = true)]
+    trim_deg: Option<String>,
+    /// Test fault: this fin's servo is reversed (its angle's sign flips). Repeatable.
+    #[arg(long, value_name = "FIN")]
+    reverse_fin: Vec<String>,
+    /// Test fault: this fin reaches only FRACTION of its travel (e.g. C:0.5). Repeatable.
+    #[arg(long, value_name = "FIN:FRACTION")]
+    short_fin: Vec<String>,
     /// Stop after this many seconds.
     #[arg(long, value_name = "S")]
     max_seconds: Option<f64>,
@@ -151,8 +166,21 @@ fn config(a: &Args) -> Result<(LinkSpec, EmuConfig), String> {
         failsafe_timeout_us: a.failsafe_ms.saturating_mul(1000),
         sequence,
         recovery,
+        trim_rad: match &a.trim_deg {
+            Some(t) => emu::parse_trims_deg(t).map_err(|e| format!("--trim-deg: {e}"))?,
+            None => [0.0; 4],
+        },
         ..Default::default()
     };
+    board.check().map_err(|e| format!("--trim-deg: {e}"))?;
+    let mut faults = BoardFaults::default();
+    for f in &a.reverse_fin {
+        faults.reversed[emu::parse_fin(f).map_err(|e| format!("--reverse-fin: {e}"))?] = true;
+    }
+    for f in &a.short_fin {
+        let (fin, k) = emu::parse_short_fin(f).map_err(|e| format!("--short-fin: {e}"))?;
+        faults.travel_scale[fin] = k;
+    }
     Ok((
         spec,
         EmuConfig {
@@ -165,6 +193,7 @@ fn config(a: &Args) -> Result<(LinkSpec, EmuConfig), String> {
             heartbeat_period: Duration::from_secs(1),
             max_duration,
             verbose: a.verbose,
+            faults,
         },
     ))
 }

@@ -2,13 +2,40 @@
 #![allow(dead_code)]
 
 use protocol::frame::{encode, MAX_FRAME_LEN};
-use protocol::message::{fresh, status, FinCommand, Heartbeat, Hello, Message, SensorFrame};
+use protocol::message::{
+    actuator_test, fresh, status, ActuatorTest, ActuatorTestAck, FinCommand, Heartbeat, Hello,
+    Message, SensorFrame,
+};
 
 /// Encodes `msg` into a fresh Vec (tests only; the library never allocates).
 pub fn frame(msg: &Message) -> Vec<u8> {
     let mut out = [0u8; MAX_FRAME_LEN];
     let n = encode(msg, &mut out).expect("every message fits MAX_FRAME_LEN");
     out[..n].to_vec()
+}
+
+/// A frame with a valid CRC around the canonical postcard bytes of `msg`, whatever its
+/// values: what a buggy or hostile peer would send (the encoder refuses invalid values).
+pub fn frame_unchecked(msg: &Message) -> Vec<u8> {
+    let mut body = [0u8; 128];
+    let body = postcard::to_slice(msg, &mut body).unwrap();
+    let mut raw = body.to_vec();
+    raw.extend(protocol::frame::frame_crc(body).to_le_bytes());
+    // COBS; raw is shorter than 254 bytes, so one block per zero.
+    let mut out = vec![0u8];
+    let mut code_at = 0;
+    for b in raw {
+        if b == 0 {
+            out[code_at] = (out.len() - code_at) as u8;
+            code_at = out.len();
+            out.push(0);
+        } else {
+            out.push(b);
+        }
+    }
+    out[code_at] = (out.len() - code_at) as u8;
+    out.push(0);
+    out
 }
 
 /// Bitwise equality (NaN == NaN with the same bits, -0.0 != 0.0): equal postcard bytes.
@@ -120,11 +147,49 @@ pub fn golden() -> Vec<(&'static str, Message)> {
                 frames_rejected: u32::MAX,
             }),
         ),
+        (
+            "actuator_test_fin_b_full_travel",
+            Message::ActuatorTest(ActuatorTest {
+                fin: 1,
+                target: 1.0,
+                hold_ms: 400,
+            }),
+        ),
+        (
+            "actuator_test_fin_d_half_negative",
+            Message::ActuatorTest(ActuatorTest {
+                fin: 3,
+                target: -0.5,
+                hold_ms: actuator_test::MAX_HOLD_MS,
+            }),
+        ),
+        (
+            "actuator_test_controller_check",
+            Message::ActuatorTest(ActuatorTest {
+                fin: actuator_test::CONTROLLER,
+                target: 0.0,
+                hold_ms: 1500,
+            }),
+        ),
+        (
+            "actuator_test_ack_accepted",
+            Message::ActuatorTestAck(ActuatorTestAck {
+                fin: 1,
+                result: actuator_test::result::ACCEPTED,
+            }),
+        ),
+        (
+            "actuator_test_ack_refused_launched",
+            Message::ActuatorTestAck(ActuatorTestAck {
+                fin: 0,
+                result: actuator_test::result::REFUSED_LAUNCHED,
+            }),
+        ),
     ]
 }
 
 /// Worst case (longest encoding) of each message type.
-pub fn largest() -> [Message; 4] {
+pub fn largest() -> [Message; 6] {
     [
         Message::Hello(Hello {
             protocol_version: u16::MAX,
@@ -147,6 +212,12 @@ pub fn largest() -> [Message; 4] {
             frames_rejected: u32::MAX,
             ..Heartbeat::default()
         }),
+        Message::ActuatorTest(ActuatorTest {
+            fin: actuator_test::CONTROLLER,
+            target: 0.0,
+            hold_ms: actuator_test::MAX_HOLD_MS,
+        }),
+        Message::ActuatorTestAck(ActuatorTestAck::default()),
     ]
 }
 
@@ -171,10 +242,32 @@ impl Rng {
             chunk.copy_from_slice(&r[..chunk.len()]);
         }
     }
-    /// A random message with random field bits (any float bit pattern).
+    /// A random valid actuator-test request: any fin, a target in -1..=1 (0 for the
+    /// controller check), any hold up to the maximum.
+    pub fn actuator_test(&mut self) -> ActuatorTest {
+        let fin = self.below(5) as u8;
+        let target = if fin == actuator_test::CONTROLLER {
+            0.0
+        } else {
+            (self.below(2_000_001) as f32 / 1_000_000.0 - 1.0).clamp(-1.0, 1.0)
+        };
+        ActuatorTest {
+            fin,
+            target,
+            hold_ms: self.below(u64::from(actuator_test::MAX_HOLD_MS) + 1) as u16,
+        }
+    }
+
+    /// A random message with random field bits (any float bit pattern) where the message
+    /// allows any, valid values where it restricts them (the actuator tests).
     pub fn message(&mut self) -> Message {
         let f = |r: &mut Rng| f32::from_bits(r.next_u64() as u32);
-        match self.below(4) {
+        match self.below(6) {
+            4 => Message::ActuatorTest(self.actuator_test()),
+            5 => Message::ActuatorTestAck(ActuatorTestAck {
+                fin: self.below(5) as u8,
+                result: self.below(u64::from(actuator_test::result::LAST) + 1) as u8,
+            }),
             0 => Message::Hello(Hello {
                 protocol_version: self.next_u64() as u16,
                 role: self.next_u64() as u8,

@@ -95,6 +95,8 @@ fn postcard_kind(m: &Message) -> &'static str {
         Message::SensorFrame(_) => "sensor_frame",
         Message::FinCommand(_) => "fin_command",
         Message::Heartbeat(_) => "heartbeat",
+        Message::ActuatorTest(_) => "actuator_test",
+        Message::ActuatorTestAck(_) => "actuator_test_ack",
     }
 }
 
@@ -104,6 +106,8 @@ fn mavlink_kind(m: &MavMessage) -> &'static str {
         MavMessage::HIL_ACTUATOR_CONTROLS(_) => "fin_command",
         MavMessage::HEARTBEAT(_) => "heartbeat",
         MavMessage::HIL_STATE_QUATERNION(_) => "truth",
+        MavMessage::COMMAND_LONG(_) => "actuator_test",
+        MavMessage::COMMAND_ACK(_) => "actuator_test_ack",
         _ => "other",
     }
 }

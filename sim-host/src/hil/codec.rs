@@ -13,6 +13,16 @@ pub enum ProtocolKind {
     Mavlink,
 }
 
+impl ProtocolKind {
+    /// `postcard` or `mavlink`, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ProtocolKind::Postcard => "postcard",
+            ProtocolKind::Mavlink => "mavlink",
+        }
+    }
+}
+
 /// Postcard encoder.
 #[derive(Default)]
 pub struct PostcardEncoder;
@@ -40,6 +50,7 @@ impl Encoder for PostcardEncoder {
     fn encode(&mut self, item: &Outgoing, out: &mut Vec<u8>) {
         match item {
             Outgoing::Frame(f) | Outgoing::Corrupt(f) => push_frame(&Message::SensorFrame(*f), out),
+            Outgoing::ActuatorTest(t) => push_frame(&Message::ActuatorTest(*t), out),
             // Ground truth has no postcard message; the dashboard gets it from the log side.
             Outgoing::Truth(_) => {}
         }
@@ -58,13 +69,17 @@ impl Decoder for PostcardDecoder {
             Ok(Message::FinCommand(c)) => on(Decoded::Command(c)),
             Ok(Message::Hello(h)) => on(Decoded::Hello(h)),
             Ok(Message::Heartbeat(h)) => on(Decoded::Heartbeat(h)),
-            Ok(Message::SensorFrame(_)) => on(Decoded::Other),
+            Ok(Message::ActuatorTestAck(a)) => on(Decoded::TestAck(Ok(a))),
+            Ok(Message::SensorFrame(_)) | Ok(Message::ActuatorTest(_)) => on(Decoded::Other),
             Err(FrameError::Crc) | Err(_) => {}
         });
     }
     fn errors(&self) -> (u64, u64) {
         let s = self.dec.stats();
-        (s.crc_errors, s.cobs_errors + s.oversize + s.malformed)
+        (
+            s.crc_errors,
+            s.cobs_errors + s.oversize + s.malformed + s.invalid,
+        )
     }
 }
 

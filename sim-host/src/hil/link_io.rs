@@ -21,6 +21,9 @@ pub enum Decoded {
     },
     Hello(Hello),
     Heartbeat(Heartbeat),
+    /// The board's answer to an actuator test (an error: a MAVLink COMMAND_ACK of
+    /// MAV_CMD_ACTUATOR_TEST that is not one of the mapped answers, e.g. FAILED).
+    TestAck(Result<protocol::ActuatorTestAck, protocol::mavlink::ActuatorTestError>),
     Other,
 }
 
@@ -264,6 +267,8 @@ pub struct ReceiverReport {
     pub board_heartbeats: u64,
     pub last_heartbeat: Option<Heartbeat>,
     pub duplicates: u64,
+    /// The answers to actuator tests, in arrival order (`sim-host preflight`).
+    pub test_acks: Vec<Result<protocol::ActuatorTestAck, protocol::mavlink::ActuatorTestError>>,
 }
 
 /// The receiving side of a link: reads, decodes, pairs each command with its frame (seq,
@@ -354,6 +359,10 @@ impl Receiver {
                 Decoded::Heartbeat(h) => {
                     report.board_heartbeats += 1;
                     report.last_heartbeat = Some(h);
+                    None
+                }
+                Decoded::TestAck(a) => {
+                    report.test_acks.push(a);
                     None
                 }
                 Decoded::Other => None,

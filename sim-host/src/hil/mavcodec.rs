@@ -61,6 +61,10 @@ impl Encoder for MavEncoder {
                 &MavMessage::HIL_STATE_QUATERNION(pm::truth_to_hil_state_quaternion(t)),
                 out,
             ),
+            Outgoing::ActuatorTest(t) => self.push(
+                &MavMessage::COMMAND_LONG(pm::actuator_test_to_command_long(t)),
+                out,
+            ),
         }
     }
 }
@@ -88,6 +92,10 @@ impl Decoder for MavDecoder {
                     ..Default::default()
                 }));
             }
+            Ok((_, MavMessage::COMMAND_ACK(a))) => match pm::command_ack_to_actuator_test_ack(&a) {
+                Err(pm::ActuatorTestError::OtherCommand(_)) => on(Decoded::Other),
+                r => on(Decoded::TestAck(r)),
+            },
             Ok(_) => on(Decoded::Other),
             Err(_) => {}
         });

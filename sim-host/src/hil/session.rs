@@ -83,6 +83,8 @@ pub enum Outgoing {
     Truth(protocol::mavlink::TruthState),
     /// A sensor frame to send with one bit flipped (the `corrupt_bytes` fault).
     Corrupt(SensorFrame),
+    /// An actuator-test request (`sim-host preflight`; never from the physics thread).
+    ActuatorTest(protocol::ActuatorTest),
 }
 
 /// Link receiver -> physics thread: a decoded fin command and when it arrived.
@@ -220,7 +222,7 @@ impl InForce {
 }
 
 /// Fold a tick's sample into the pending one: newer values replace older, time advances.
-fn merge(pending: &mut SensorSample, s: &SensorSample) {
+pub fn merge(pending: &mut SensorSample, s: &SensorSample) {
     pending.tick = s.tick;
     pending.t_s = s.t_s;
     pending.truth = s.truth;
