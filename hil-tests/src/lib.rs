@@ -11,5 +11,7 @@
 //! - `faults`: a fault-injecting byte proxy between host and board (garbage, bit flips,
 //!   truncated, oversize, dropped, duplicated and reordered frames, a silent board, the
 //!   board's failsafe, a serial device that disappears).
+//! - `preflight`: `sim-host preflight` against good and miswired emulated boards (both
+//!   protocols, UDP), trims, a silent board.
 //!
 //! `tests/common` holds what they share, the proxy among it.

@@ -9,6 +9,7 @@ pub mod flightlog;
 pub mod gravity;
 pub mod linearize;
 pub mod montecarlo;
+pub mod preflight;
 pub mod replay_log;
 pub mod report;
 pub mod run;
@@ -58,6 +59,9 @@ pub enum Command {
     ReplayCapture(capture::Args),
     /// Feed a recorded flight's sensor streams to the board, open loop; record its commands.
     ReplayLog(replay_log::Args),
+    /// Check the board on the pad before flight: trims, each fin's direction and travel,
+    /// rate-damping direction, latency; a pass/fail table.
+    Preflight(preflight::Args),
     /// The linear model of thesis 4.4 at a trim: A, B, eigenvalues, modes, a ZOH discrete model.
     Linearize(linearize::Args),
     /// The poles against speed, inertia or the pitch-moment coefficient (thesis 4.4.1).
@@ -86,6 +90,7 @@ pub fn main() -> ExitCode {
         Command::Calibrate(a) => diagnose::run_calibrate(&a),
         Command::ReplayCapture(a) => capture::run(&a),
         Command::ReplayLog(a) => replay_log::run(&a),
+        Command::Preflight(a) => preflight::run(&a),
         Command::Linearize(a) => linearize::run(&a),
         Command::Sensitivity(a) => sensitivity::run(&a),
         Command::Montecarlo(a) => montecarlo::run(&a),

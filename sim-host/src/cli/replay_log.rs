@@ -116,15 +116,25 @@ pub struct Replay {
     pub board_hello: Option<protocol::Hello>,
 }
 
-/// Feed `frames` to the board on `spec`; the board's answers by frame.
-pub fn replay(
-    frames: &[(f64, SensorFrame)],
+/// An open link to the board: the host's sender and receiver halves, polled by the caller
+/// (no threads), after the handshake.
+pub struct BoardLink {
+    pub tx: Sender,
+    pub rx: Receiver,
+    pub counters: Arc<LinkCounters>,
+    /// The board's Hello (postcard; MAVLink has none).
+    pub board_hello: Option<protocol::Hello>,
+}
+
+/// Open `spec` and, in postcard, exchange Hellos (the host announcing `max_fin_rad` and
+/// `frame_rate_hz`; resent every 250 ms, 3 s at most) and check the board's version. Marks
+/// the flight started (no Hello after it: a Hello starts a new run on the board).
+pub fn connect(
     spec: &LinkSpec,
     protocol: ProtocolKind,
-    lockstep: bool,
     max_fin_rad: f32,
-    timeout: Duration,
-) -> anyhow::Result<Replay> {
+    frame_rate_hz: u16,
+) -> anyhow::Result<BoardLink> {
     let (tx, rx) =
         protocol::link::open(spec).map_err(|e| anyhow::anyhow!("cannot open link {spec}: {e}"))?;
     let counters = Arc::new(LinkCounters::default());
@@ -133,7 +143,7 @@ pub fn replay(
     let hello = protocol::Hello {
         protocol_version: protocol::PROTOCOL_VERSION,
         role: 0,
-        frame_rate_hz: 0,
+        frame_rate_hz,
         accel_range_mps2: 16.0 * 9.80665,
         gyro_range_radps: 2000f32.to_radians(),
         max_fin_rad,
@@ -147,10 +157,50 @@ pub fn replay(
     );
     let mut rx = Receiver::new(rx, dec, sent, counters.clone());
     let clock = MonotonicClock;
+    let mut board_hello = None;
+    if protocol == ProtocolKind::Postcard {
+        let t0 = clock.now_ns();
+        while counters.board_hello_version.load(Ordering::Acquire) == 0 {
+            if clock.now_ns() - t0 > 3_000_000_000 {
+                anyhow::bail!("no Hello from the board within 3 s on {spec}");
+            }
+            tx.poll_hello(clock.now_ns());
+            rx.poll(Duration::from_millis(2), &mut |_| {});
+        }
+        if let Some(h) = rx.report.board_hello {
+            protocol::handshake::check_hello(&h, 1).map_err(|e| anyhow::anyhow!("{spec}: {e}"))?;
+        }
+        board_hello = rx.report.board_hello;
+    }
+    counters.flight_started.store(true, Ordering::Release);
+    Ok(BoardLink {
+        tx,
+        rx,
+        counters,
+        board_hello,
+    })
+}
+
+/// Feed `frames` to the board on `spec`; the board's answers by frame.
+pub fn replay(
+    frames: &[(f64, SensorFrame)],
+    spec: &LinkSpec,
+    protocol: ProtocolKind,
+    lockstep: bool,
+    max_fin_rad: f32,
+    timeout: Duration,
+) -> anyhow::Result<Replay> {
+    let BoardLink {
+        mut tx,
+        mut rx,
+        board_hello,
+        ..
+    } = connect(spec, protocol, max_fin_rad, 0)?;
+    let clock = MonotonicClock;
     let mut out = Replay {
         answers: vec![None; frames.len()],
         failsafes: 0,
-        board_hello: None,
+        board_hello,
     };
     let take = |a: crate::hil::session::Arrived, out: &mut Replay, t_sent: &[u64]| {
         if a.cmd.flags & status::FAILSAFE != 0 {
@@ -166,21 +216,6 @@ pub fn replay(
         }
     };
     let mut t_sent = vec![0u64; frames.len()];
-    if protocol == ProtocolKind::Postcard {
-        let t0 = clock.now_ns();
-        while counters.board_hello_version.load(Ordering::Acquire) == 0 {
-            if clock.now_ns() - t0 > 3_000_000_000 {
-                anyhow::bail!("no Hello from the board within 3 s on {spec}");
-            }
-            tx.poll_hello(clock.now_ns());
-            rx.poll(Duration::from_millis(2), &mut |_| {});
-        }
-        if let Some(h) = rx.report.board_hello {
-            protocol::handshake::check_hello(&h, 1).map_err(|e| anyhow::anyhow!("{spec}: {e}"))?;
-        }
-        out.board_hello = rx.report.board_hello;
-    }
-    counters.flight_started.store(true, Ordering::Release);
     let start = clock.now_ns();
     let t_first = frames.first().map(|f| f.0).unwrap_or(0.0);
     for (i, (t, f)) in frames.iter().enumerate() {

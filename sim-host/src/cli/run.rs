@@ -111,19 +111,38 @@ pub fn sensors_config(
     Ok(cfg)
 }
 
+/// `--frame-rate-hz` must divide `--rate-hz`, both above 0.
+pub fn check_rates(rate_hz: u64, frame_rate_hz: u64) -> anyhow::Result<()> {
+    if rate_hz == 0
+        || frame_rate_hz == 0
+        || frame_rate_hz > rate_hz
+        || !rate_hz.is_multiple_of(frame_rate_hz)
+    {
+        anyhow::bail!("--frame-rate-hz must divide --rate-hz (got {frame_rate_hz} and {rate_hz})");
+    }
+    Ok(())
+}
+
+/// The sensor suite of a run of `flight` at `site`, stepped at `rate_hz`: `--sensors FILE`,
+/// else the vehicle file's `[sensors]`, else the defaults ([`sensors_config`]).
+pub fn build_sensors(
+    path: Option<&str>,
+    flight: &crate::model::sim::Flight,
+    site: &SiteConfig,
+    seed: u64,
+    rate_hz: u64,
+) -> anyhow::Result<Sensors> {
+    let scfg = sensors_config(path, flight.model.vehicle.sensors.as_ref(), seed)?;
+    Sensors::new(
+        &scfg,
+        &SensorSetup::new(site, &flight.model.vehicle, rate_hz as f64),
+    )
+    .map_err(|e| anyhow::anyhow!("sensors: {e}"))
+}
+
 /// Everything `run` and `demo` share: build the setup from the arguments.
 pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
-    if a.rate_hz == 0
-        || a.frame_rate_hz == 0
-        || a.frame_rate_hz > a.rate_hz
-        || !a.rate_hz.is_multiple_of(a.frame_rate_hz)
-    {
-        anyhow::bail!(
-            "--frame-rate-hz must divide --rate-hz (got {} and {})",
-            a.frame_rate_hz,
-            a.rate_hz
-        );
-    }
+    check_rates(a.rate_hz, a.frame_rate_hz)?;
     if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
         anyhow::bail!("--duration-s must be > 0");
     }
@@ -143,16 +162,7 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
     if a.capture.is_some() && a.link.is_none() {
         anyhow::bail!("--capture records the link's bytes: it needs --link");
     }
-    let scfg = sensors_config(
-        a.sensors.as_deref(),
-        flight.model.vehicle.sensors.as_ref(),
-        a.seed,
-    )?;
-    let sensors = Sensors::new(
-        &scfg,
-        &SensorSetup::new(&site, &flight.model.vehicle, a.rate_hz as f64),
-    )
-    .map_err(|e| anyhow::anyhow!("sensors: {e}"))?;
+    let sensors = build_sensors(a.sensors.as_deref(), &flight, &site, a.seed, a.rate_hz)?;
     let link: Option<LinkSpec> = match &a.link {
         Some(l) => Some(l.parse().map_err(|e| anyhow::anyhow!("--link {l}: {e}"))?),
         None => None,
