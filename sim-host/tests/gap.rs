@@ -142,3 +142,34 @@ fn calibration_recovers_the_drag_coefficient_within_its_uncertainty() {
         c.toml.contains("# Table 5.1: C_D = 0.4") && c.toml.contains("calibrated to calib.csv")
     );
 }
+
+#[test]
+fn the_anti_alias_filters_delay_is_modelled_so_a_rolling_flight_fits_to_the_noise() {
+    // A rolling flight (a 2-degree fin misalignment on the bench's 85-degree rail): with the
+    // true fin offset in the nominal, only the logger's 125 Hz anti-alias filter separates
+    // the fitted model from the generator. Its 1.8 ms delay cannot hide in the launch
+    // refinement here, since the magnetometer turns with the roll and pins the time: without
+    // it the residual stays 17 % above the noise (the systematic residual a spurious effect
+    // then absorbed), with it at the noise.
+    use sim_host::gap::effects::EffectName;
+    let sc = sim_host::gap::bench::bench_scenario().unwrap();
+    let mut spec = SynthSpec::new(sc.clone(), "elektron-1", "bench", 4605901023443809816);
+    spec.effects = vec![EffectSpec::parse("fin_misalignment:offset_deg=-1.962").unwrap()];
+    let s = synth(&spec).unwrap();
+    let log = FlightLog::parse(&s.csv(), "rolling.csv").unwrap();
+    let mut nominal = sc.clone();
+    EffectName::FinMisalignment
+        .apply(&[-1.962], &mut nominal)
+        .unwrap();
+    let rms = |fraction: f64| {
+        let cfg = DiagnoseConfig {
+            max_effects: 0,
+            imu_anti_alias_fraction: fraction,
+            ..DiagnoseConfig::default()
+        };
+        diagnose(&log, &nominal, &cfg).unwrap().rms_noise_nominal
+    };
+    let (with, without) = (rms(0.25), rms(0.0));
+    assert!(with < 1.02, "{with}");
+    assert!(without > 1.1, "{without}");
+}

@@ -18,6 +18,7 @@ use super::log::{Channel, FlightLog, Stream};
 use super::plots::ChannelSeries;
 use super::predict::{fly_truths, SuiteErrors, Truths};
 use super::residuals::{self, Phase, Phases};
+use super::synth::{butterworth2_delay_s, imu_rate_hz};
 use crate::model::sim::SiteConfig;
 use crate::model::vehicle::VehicleConfig;
 use serde::Serialize;
@@ -65,6 +66,11 @@ pub struct DiagnoseConfig {
     pub floor_baro_pa: f64,
     /// IMU samples this close to launch, water-out and the end of thrust are not fitted.
     pub transient_s: f64,
+    /// The logger's IMU anti-alias low-pass (a second-order Butterworth) as a fraction of the
+    /// IMU's sample rate (0.25: a quarter, as `synth` and common loggers have it; 0: none,
+    /// e.g. a HIL `RUN.csv`). The fitted model flies far below its cut-off, where the filter
+    /// is a pure delay: its group delay `sqrt(2) / (2 pi f_c)` is added to the IMU's latency.
+    pub imu_anti_alias_fraction: f64,
     /// Levenberg-Marquardt iterations per fit at most (each flies the model once per
     /// physical parameter plus once).
     pub max_iterations: usize,
@@ -94,6 +100,7 @@ impl Default for DiagnoseConfig {
             floor_mag_ut: 0.2,
             floor_baro_pa: 2.0,
             transient_s: 0.03,
+            imu_anti_alias_fraction: 0.25,
             max_iterations: 12,
             screen_iterations: 4,
             align: AlignConfig::default(),
@@ -126,6 +133,8 @@ pub(crate) struct Engine<'a> {
     t_end_s: f64,
     cache: RefCell<Vec<(TruthKey, Rc<Truths>)>>,
     flights: RefCell<usize>,
+    /// The IMU anti-alias filter's group delay (added to the IMU's latency).
+    imu_filter_delay_s: f64,
 }
 
 /// Which samples a residual vector covers.
@@ -151,6 +160,16 @@ impl Subset {
 }
 
 impl Engine<'_> {
+    /// The deterministic sensor errors a scenario carries, plus its log-side latency and the
+    /// IMU anti-alias filter's delay.
+    fn suite_errors(&self, sc: &Scenario) -> SuiteErrors {
+        let mut e = SuiteErrors::from_config(&sc.sensors);
+        let imu_delay_s = sc.latency_s + self.imu_filter_delay_s;
+        e.accel.latency_s += imu_delay_s;
+        e.gyro.latency_s += imu_delay_s;
+        e
+    }
+
     fn scenario(
         &self,
         set: &[(EffectName, Vec<f64>)],
@@ -202,7 +221,7 @@ impl Engine<'_> {
         subset: Subset,
     ) -> Option<Vec<(usize, usize, f64)>> {
         let tr = self.truths(sc).ok()?;
-        let e = suite_errors(sc);
+        let e = self.suite_errors(sc);
         let mut out = Vec::with_capacity(self.samples.len() * 3);
         // Weighted sums per (stream, channel) for the offsets.
         let mut sum = [[0.0f64; 3]; 4];
@@ -260,16 +279,16 @@ impl Engine<'_> {
     }
 
     /// Per channel (stream and axis) with residuals above the noise (RMS over 1.5 noise
-    /// units) under `cur`: the fraction of that channel's excess residual variance that
-    /// `cand` removes. The largest over the channels (0 when none is above the noise).
-    fn best_channel_gain(&self, cur: &FittedSet, cand: &FittedSet) -> f64 {
-        let (a, b) = (self.raw_of(cur), self.raw_of(cand));
-        if a.len() != b.len() {
+    /// units) under the current model (raw residuals `cur`): the fraction of that channel's
+    /// excess residual variance that a candidate (raw residuals `cand`, over the same
+    /// samples) removes. The largest over the channels (0 when none is above the noise).
+    fn best_channel_gain(&self, cur: &[(usize, usize, f64)], cand: &[(usize, usize, f64)]) -> f64 {
+        if cur.len() != cand.len() {
             return 0.0;
         }
         // [stream][axis]: (n, sum r^2 under cur, under cand), in noise units.
         let mut acc = [[(0usize, 0.0f64, 0.0f64); 3]; 4];
-        for ((i, k, ra), (_, _, rb)) in a.iter().zip(&b) {
+        for ((i, k, ra), (_, _, rb)) in cur.iter().zip(cand) {
             let smp = &self.samples[*i];
             let u = smp.inv_noise[*k];
             let c = &mut acc[smp.stream as usize][*k];
@@ -287,12 +306,30 @@ impl Engine<'_> {
             .fold(0.0, f64::max)
     }
 
-    /// Raw residuals of a fitted set over all samples.
-    fn raw_of(&self, set: &FittedSet) -> Vec<(usize, usize, f64)> {
+    /// Noise-normalised RMS of raw residuals (1 = at the noise floor).
+    fn noise_rms(&self, raw: &[(usize, usize, f64)]) -> f64 {
+        if raw.is_empty() {
+            return 0.0;
+        }
+        let ss: f64 = raw
+            .iter()
+            .map(|(i, k, r)| (r * self.samples[*i].inv_noise[*k]).powi(2))
+            .sum();
+        (ss / raw.len() as f64).sqrt()
+    }
+
+    /// Raw residuals of a fitted set over all samples (`None` when it cannot be flown).
+    fn raw_of(&self, set: &FittedSet) -> Option<Vec<(usize, usize, f64)>> {
         self.scenario(&set.effects, &set.nuisance)
             .ok()
             .and_then(|sc| self.raw_residuals(&sc, set.tau_s, Subset::All))
-            .unwrap_or_default()
+    }
+
+    /// Fit-weighted residuals from raw ones (what the fit minimises).
+    fn weighted(&self, raw: &[(usize, usize, f64)]) -> Vec<f64> {
+        raw.iter()
+            .map(|(i, k, r)| r * self.samples[*i].w[*k])
+            .collect()
     }
 
     /// Fit `params` (turned into a scenario by `make`) and the launch refinement on
@@ -422,14 +459,6 @@ impl Engine<'_> {
             k: k + hold.map_or(0, |h| h.k),
         })
     }
-}
-
-/// The deterministic sensor errors a scenario carries, plus its log-side latency.
-fn suite_errors(sc: &Scenario) -> SuiteErrors {
-    let mut e = SuiteErrors::from_config(&sc.sensors);
-    e.accel.latency_s += sc.latency_s;
-    e.gyro.latency_s += sc.latency_s;
-    e
 }
 
 /// Number of nuisance parameters every model carries.
@@ -863,15 +892,15 @@ pub fn diagnose_with_series(
     let mut groups: Vec<Vec<String>> = Vec::new();
     let mut rounds: Vec<Vec<CandidateOut>> = Vec::new();
     while selected.len() < cfg.max_effects {
+        // The current model's residuals, once per round (every candidate is judged
+        // against them).
+        let raw_cur = eng.raw_of(&current);
         // The residuals' correlation after the effects so far (gusts leave long correlated
         // runs that must not count as independent evidence).
         let f_eff = if selected.is_empty() {
             f_eff
         } else {
-            effective_fraction(
-                &eng.residuals(&current, Subset::All, false)
-                    .unwrap_or_default(),
-            )
+            effective_fraction(&raw_cur.as_deref().map_or(Vec::new(), |r| eng.weighted(r)))
         };
         let switches = matches!(
             nominal.vehicle.propulsion,
@@ -935,9 +964,7 @@ pub fn diagnose_with_series(
         } else {
             cfg.min_gain_frac_later
         };
-        let rms_cur = eng
-            .residuals(&current, Subset::All, true)
-            .map_or(f64::NAN, |r| rms(&r));
+        let rms_cur = raw_cur.as_deref().map_or(f64::NAN, |r| eng.noise_rms(r));
         let excess = rms_cur * rms_cur - 1.0;
         let mut round: Vec<(FittedSet, f64, CandidateOut)> = cands
             .into_iter()
@@ -949,16 +976,14 @@ pub fn diagnose_with_series(
                 } else {
                     magnitude(*e, v, s) / materiality(*e)
                 };
-                let r = eng
-                    .residuals(&fs, Subset::All, true)
-                    .map_or(f64::NAN, |r| rms(&r));
+                let raw = eng.raw_of(&fs);
+                let r = raw.as_deref().map_or(f64::NAN, |r| eng.noise_rms(r));
                 let gain_frac = (rms_cur * rms_cur - r * r) / excess;
                 // After the first effect, one channel's worth of evidence is enough: what is
                 // left elsewhere may be a gust realisation no effect can fit.
-                let channel_gain_frac = if first_round {
-                    0.0
-                } else {
-                    eng.best_channel_gain(&current, &fs)
+                let channel_gain_frac = match (first_round, &raw_cur, &raw) {
+                    (false, Some(a), Some(b)) => eng.best_channel_gain(a, b),
+                    _ => 0.0,
                 };
                 let enough = excess > 0.0
                     && (gain_frac >= min_gain_frac
@@ -1032,7 +1057,10 @@ pub fn diagnose_with_series(
     let held_out = held_out(&eng, &selected, &current, &phases, apogee_s);
     let where_ = where_table(log, &al, &phases, &eng, &nom);
     let series = {
-        let (b, a) = (eng.raw_of(&nom), eng.raw_of(&current));
+        let (b, a) = (
+            eng.raw_of(&nom).unwrap_or_default(),
+            eng.raw_of(&current).unwrap_or_default(),
+        );
         let mut out: Vec<ChannelSeries> = Vec::new();
         for ((i, k, rb), (_, _, ra)) in b.iter().zip(&a) {
             let smp = &eng.samples[*i];
@@ -1118,6 +1146,11 @@ pub(crate) fn prepare<'a>(
         t_end_s: t_end_s + 0.5,
         cache: RefCell::new(Vec::new()),
         flights: RefCell::new(0),
+        imu_filter_delay_s: if cfg.imu_anti_alias_fraction > 0.0 {
+            butterworth2_delay_s(cfg.imu_anti_alias_fraction * imu_rate_hz(&nominal.sensors))
+        } else {
+            0.0
+        },
     };
 
     Ok((al, phases, apogee_s, eng))
@@ -1190,6 +1223,7 @@ fn channel_table(
 ) -> Vec<ChannelPhaseOut> {
     let raw = |set: &FittedSet| -> Vec<(Channel, Phase, f64)> {
         eng.raw_of(set)
+            .unwrap_or_default()
             .into_iter()
             .map(|(i, k, r)| {
                 let s = &eng.samples[i];
@@ -1288,7 +1322,7 @@ fn where_table(
     let Ok(tr) = eng.truths(&sc) else {
         return Vec::new();
     };
-    let e = suite_errors(&sc);
+    let e = eng.suite_errors(&sc);
     let shift = nom.tau_s + sc.time_offset_s;
     let predict = |c: Channel, t: f64| -> Option<f64> {
         (t >= -eng.cfg.fit_before_launch_s && t <= eng.t_end_s)

@@ -154,15 +154,9 @@ pub fn fly_truths(
     let h_s = 1.0 / rate_hz;
     let n_max = (t_end_s.max(0.0) * rate_hz).ceil() as usize + 1;
     let mut imu = Vec::with_capacity(n_max);
-    let at_imu = |f: &Flight| {
-        ImuTruth::at_imu(
-            &Truth::from_flight(f),
-            imu_from_nose_m,
-            sensors.imu_offset_yz_m,
-            &field_ned_ut,
-        )
-    };
-    imu.push(at_imu(&flight));
+    let at_imu =
+        |t: &Truth| ImuTruth::at_imu(t, imu_from_nose_m, sensors.imu_offset_yz_m, &field_ned_ut);
+    imu.push(at_imu(&Truth::from_flight(&flight)));
     let pad = pad_truth(&flight, imu[0]);
     let cmd = Commands::default();
     let mut n = 0usize;
@@ -180,12 +174,13 @@ pub fn fly_truths(
         let powered = flight.mode == crate::model::dynamics::Mode::Rail
             || flight.loads.phase == Some(Phase::WaterPhase)
             || (flight.loads.phase == Some(Phase::AirPulse) && air_s < AIR_BLAST_S);
-        if powered {
-            for _ in 0..POWERED_SUBSTEPS {
-                flight.step_rk4(h_s / POWERED_SUBSTEPS as f64, &cmd);
-            }
-        } else {
-            flight.step_rk4(h_s, &cmd);
+        let substeps = if powered { POWERED_SUBSTEPS } else { 1 };
+        // The mode the last sub-step was flown in: its end loads are the truth's unless an
+        // event (rail exit, landing) changed the mode.
+        let mut mode = flight.mode;
+        for _ in 0..substeps {
+            mode = flight.mode;
+            flight.step_rk4(h_s / substeps as f64, &cmd);
         }
         n += 1;
         flight.t_s = n as f64 * h_s;
@@ -195,7 +190,13 @@ pub fn fly_truths(
                 flight.t_s
             ));
         }
-        imu.push(at_imu(&flight));
+        // The step's end loads are those of its end state (one derivative fewer per step).
+        let truth = if flight.mode == mode {
+            Truth::from_flight_loads(&flight, &flight.loads)
+        } else {
+            Truth::from_flight(&flight)
+        };
+        imu.push(at_imu(&truth));
     }
     let phases = Phases {
         rail_exit_s: flight.event_time(EventKind::RailExit),

@@ -234,6 +234,26 @@ impl Butterworth2 {
     }
 }
 
+/// The IMU's sample rate for its anti-alias filter: the faster of the enabled accelerometer
+/// and gyro, at least 40 Hz.
+pub fn imu_rate_hz(sensors: &SensorsConfig) -> f64 {
+    [
+        (sensors.accel.enabled, sensors.accel.rate_hz),
+        (sensors.gyro.enabled, sensors.gyro.rate_hz),
+    ]
+    .iter()
+    .filter(|(e, _)| *e)
+    .map(|(_, r)| *r)
+    .fold(0.0, f64::max)
+    .max(40.0)
+}
+
+/// Group delay of a second-order Butterworth low-pass well below its cut-off `cutoff_hz`:
+/// `sqrt(2) / (2 pi f_c)` (1.80 ms at 125 Hz; the bilinear filter at 5 kHz is within 0.3 %).
+pub fn butterworth2_delay_s(cutoff_hz: f64) -> f64 {
+    std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * cutoff_hz)
+}
+
 /// Random streams of the generator (apart from the sensors' and the turbulence's own).
 const STREAM_EFFECTS: u64 = 0x5e_0001;
 const STREAM_SENSOR_ERRORS: u64 = 0x5e_0002;
@@ -399,15 +419,9 @@ pub fn synth(spec: &SynthSpec) -> Result<Synth, String> {
         .derivative(t0, &flight.x, Mode::Rail, &flight.inputs)
         .1;
     let mut sensors = Sensors::new(&sensors_cfg, &setup)?;
-    let imu_rate = [
-        (sensors_cfg.accel.enabled, sensors_cfg.accel.rate_hz),
-        (sensors_cfg.gyro.enabled, sensors_cfg.gyro.rate_hz),
-    ]
-    .iter()
-    .filter(|(e, _)| *e)
-    .map(|(_, r)| *r)
-    .fold(0.0, f64::max);
-    let fc = spec.anti_alias_hz.unwrap_or(0.25 * imu_rate.max(40.0));
+    let fc = spec
+        .anti_alias_hz
+        .unwrap_or(0.25 * imu_rate_hz(&sensors_cfg));
     if !(fc.is_finite() && fc > 0.0 && fc < 0.5 * phys) {
         return Err(format!(
             "anti_alias_hz: must be in (0, {}) Hz, got {fc}",

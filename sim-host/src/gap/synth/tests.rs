@@ -318,3 +318,33 @@ fn the_anti_alias_filter_passes_dc_and_halves_the_power_at_its_cutoff() {
     assert!((gain(fc) - 0.5_f64.sqrt()).abs() < 0.01);
     assert!(gain(1000.0) < 0.03);
 }
+
+#[test]
+fn the_anti_alias_filter_delays_slow_signals_by_its_group_delay() {
+    // A ramp comes out of a second-order Butterworth late by its DC group delay, which the
+    // diagnosis adds to the IMU latency: sqrt(2) / (2 pi f_c) = 1.80 ms at 125 Hz (the
+    // bilinear filter at 5 kHz: 1 + 7.976 samples = 1.795 ms, within 0.3 %).
+    let (fs, fc) = (5000.0, 125.0);
+    let mut f = Butterworth2::new(fc, fs);
+    let mut lag_s = 0.0;
+    for k in 0..5000 {
+        let t = k as f64 / fs;
+        let y = f.filter(Vector3::new(t, 0.0, 0.0)).x;
+        lag_s = t - y;
+    }
+    let d = butterworth2_delay_s(fc);
+    assert!((d - 1.8006e-3).abs() < 1e-6, "{d}");
+    assert!((lag_s - d).abs() < 0.003 * d, "{lag_s} {d}");
+    // A 5 Hz roll signal is delayed the same (the filter is a pure delay far below f_c).
+    let w = std::f64::consts::TAU * 5.0;
+    let mut f = Butterworth2::new(fc, fs);
+    let mut worst: f64 = 0.0;
+    for k in 0..10_000 {
+        let t = k as f64 / fs;
+        let y = f.filter(Vector3::new((w * t).sin(), 0.0, 0.0)).x;
+        if k > 5000 {
+            worst = worst.max((y - (w * (t - d)).sin()).abs());
+        }
+    }
+    assert!(worst < 1e-3, "{worst}");
+}
