@@ -25,6 +25,11 @@ pub struct LogArgs {
     /// Sensor error models (TOML); default: the vehicle's `[sensors]`, else built-in.
     #[arg(long)]
     pub sensors: Option<String>,
+    /// The logger's IMU anti-alias low-pass cut-off as a fraction of the IMU rate, modelled as
+    /// its group delay (docs/gap-diagnosis.md); 0: no filter. Default 0.25, or 0 for a
+    /// `sim-host run` RUN.csv (its sensor values are the ones sent, unfiltered).
+    #[arg(long)]
+    pub imu_anti_alias_fraction: Option<f64>,
 }
 
 impl LogArgs {
@@ -39,6 +44,31 @@ impl LogArgs {
         )?;
         Ok((log, sc))
     }
+
+    /// The diagnosis settings for this log: the IMU filter as given, else by the log's kind.
+    fn config(&self) -> anyhow::Result<DiagnoseConfig> {
+        let fraction = match self.imu_anti_alias_fraction {
+            Some(f) if f.is_finite() && (0.0..0.5).contains(&f) => f,
+            Some(f) => anyhow::bail!(
+                "--imu-anti-alias-fraction: must be in [0, 0.5) (a cut-off below Nyquist), got {f}"
+            ),
+            None if is_hil_run_log(Path::new(&self.log)) => 0.0,
+            None => DiagnoseConfig::default().imu_anti_alias_fraction,
+        };
+        Ok(DiagnoseConfig {
+            imu_anti_alias_fraction: fraction,
+            ..DiagnoseConfig::default()
+        })
+    }
+}
+
+/// A `sim-host run --out` RUN.csv: its header carries the ground truth (`truth_t_s`).
+fn is_hil_run_log(path: &Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|text| {
+        text.lines()
+            .find(|l| !l.starts_with('#') && !l.trim().is_empty())
+            .is_some_and(|header| header.split(',').any(|c| c.trim() == "truth_t_s"))
+    })
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -158,7 +188,7 @@ fn print_report(d: &Diagnosis) {
 pub fn run(a: &Args) -> anyhow::Result<()> {
     let (log, sc) = a.input.load()?;
     let (d, series, phases) =
-        diagnose_with_series(&log, &sc, &DiagnoseConfig::default()).map_err(anyhow::Error::msg)?;
+        diagnose_with_series(&log, &sc, &a.input.config()?).map_err(anyhow::Error::msg)?;
     if let Some(dir) = &a.out_dir {
         let files = write_residual_plots(Path::new(dir), &series, &phases, &d.selected)
             .map_err(anyhow::Error::msg)?;
@@ -276,8 +306,8 @@ pub fn run_calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
             std::fs::read_to_string(vehicle).with_context(|| format!("cannot read {vehicle}"))?
         }
     };
-    let c = calibrate(&log, &sc, &text, &a.params, &DiagnoseConfig::default())
-        .map_err(anyhow::Error::msg)?;
+    let c =
+        calibrate(&log, &sc, &text, &a.params, &a.input.config()?).map_err(anyhow::Error::msg)?;
     std::fs::write(&a.out, &c.toml).with_context(|| format!("cannot write {}", a.out))?;
     if a.json {
         println!("{}", serde_json::to_string(&c)?);
@@ -302,4 +332,42 @@ pub fn run_calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
         println!("wrote {}", a.out);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(log: &Path, fraction: Option<f64>) -> LogArgs {
+        LogArgs {
+            log: log.display().to_string(),
+            vehicle: "elektron-1".into(),
+            site: None,
+            sensors: None,
+            imu_anti_alias_fraction: fraction,
+        }
+    }
+
+    #[test]
+    fn the_imu_filter_defaults_by_the_logs_kind_and_a_bad_fraction_is_refused() {
+        let dir = std::env::temp_dir().join(format!("diag-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (hil, rec) = (dir.join("run.csv"), dir.join("flight.csv"));
+        std::fs::write(
+            &hil,
+            "# lat_deg=1\nt_s,ax_mps2,ay_mps2,az_mps2,truth_t_s\n0,9.8,0,0,0\n",
+        )
+        .unwrap();
+        std::fs::write(&rec, "t_s,ax_mps2,ay_mps2,az_mps2\n0,9.8,0,0\n").unwrap();
+        let f = |p: &Path, x| args(p, x).config().map(|c| c.imu_anti_alias_fraction);
+        assert_eq!(f(&hil, None).unwrap(), 0.0);
+        assert_eq!(f(&rec, None).unwrap(), 0.25);
+        assert_eq!(f(&hil, Some(0.2)).unwrap(), 0.2);
+        let e = f(&rec, Some(0.6)).unwrap_err().to_string();
+        assert!(
+            e.contains("--imu-anti-alias-fraction") && e.contains("0.6"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
