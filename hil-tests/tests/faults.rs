@@ -455,10 +455,10 @@ fn assert_launch_kept(f: &FaultRun) {
 
 /// A frame overtaken by the next one (UDP may reorder; here a frame held back on the line).
 ///
-/// FAILS today: `Board::on_sensor_frame` takes any frame earlier than the previous one for a
+/// Failed before 06fda76 fixed it; the bug as found: `Board::on_sensor_frame` takes any frame earlier than the previous one for a
 /// host restart and starts a new run, so one late frame mid-flight makes the board forget the
 /// launch (after burnout the axial force never exceeds 2 g again: rate damping and the tilt
-/// sequence stay off for the rest of the flight). See the report for the fix.
+/// sequence stay off for the rest of the flight).
 fn lockstep_a_reordered_frame_is_answered_and_the_board_keeps_the_launch(p: ProtocolKind) {
     let plan: Plan = Box::new(|c| if at(c) { Fault::Hold } else { Fault::Pass });
     let f = fly_through(
@@ -582,10 +582,10 @@ both!(realtime_a_board_silent_for_300_ms_is_counted_and_the_host_keeps_its_rate)
 /// heartbeat), and leaves the failsafe with the next frame, whose answer is the normal
 /// controller output again.
 ///
-/// FAILS today: the host's receiver drops the failsafe command as a duplicate (it carries
+/// Failed before 06fda76 fixed it; the bug as found: the host's receiver drops the failsafe command as a duplicate (it carries
 /// the seq of the last frame answered, `link_io::receiver_loop`), so the host keeps flying
 /// the board's last deflections while the board holds its fins neutral, and RUN.csv never
-/// shows FAILSAFE. See the report for the fix.
+/// shows FAILSAFE.
 fn realtime_frames_lost_for_300_ms_put_the_board_in_failsafe_and_out_again(p: ProtocolKind) {
     let d = 2.0;
     let lost = |c: &Ctx| (400..550).contains(&c.sensors_seen);

@@ -55,13 +55,13 @@ fn event(r: &HostRun, name: &str) -> Option<f64> {
 /// answered, and applied before the next frame, the board detects the launch on the first
 /// frames of the water thrust, and the flight ends on the ground.
 ///
-/// FAILS today in MAVLink (`lockstep_over_a_pty_every_frame_is_answered_and_the_flight_
+/// Failed in MAVLink before 06fda76 fixed it; the bug as found (`lockstep_over_a_pty_every_frame_is_answered_and_the_flight_
 /// completes::mavlink`): the host's sender records which `time_usec` it sent (for pairing the
 /// echoed answers) only after the write returned, so an answer that comes back first is
 /// unmatched and silently dropped; the host then waits until the board's failsafe command
 /// (100 ms later, fins zero, same echoed time) arrives and takes that for the answer. A few
 /// percent of the frames, so a lockstep flight takes seconds instead of 0.3 s and flies on
-/// failsafe commands. See the report for the fix.
+/// failsafe commands.
 fn lockstep_over_a_pty_every_frame_is_answered_and_the_flight_completes(p: ProtocolKind) {
     let what = proto_name(p);
     let tmp = Tmp::new("loopback");
@@ -152,10 +152,10 @@ fn with_served_emulator<T>(spec: &str, cfg: &EmuConfig, host: impl FnOnce() -> T
 /// (`udpout`), the usual MAVLink arrangement (a GCS listens, the vehicle talks): lockstep,
 /// every frame answered.
 ///
-/// FAILS today: neither side speaks first (and after that, the pairing race). `udpin` cannot send before a datagram arrives
+/// Failed before 06fda76 fixed it; the bug as found: neither side speaks first (and after that, the pairing race). `udpin` cannot send before a datagram arrives
 /// (`protocol::link`), the emulator sends nothing before the host has spoken
 /// (`firmware_proto::emu`), and the host sends its first frame at once and never again, so
-/// frame 0 is dropped and lockstep stops on its timeout. See the report for the fix.
+/// frame 0 is dropped and lockstep stops on its timeout.
 #[test]
 fn mavlink_over_udp_host_udpin_board_udpout_lockstep_all_answered() {
     let port = free_udp_port();
@@ -183,7 +183,7 @@ fn mavlink_over_udp_host_udpin_board_udpout_lockstep_all_answered() {
 /// The other arrangement, host `udpout`, board `udpin`: the host's heartbeat and first frame
 /// tell the board where to answer.
 ///
-/// FAILS today: the MAVLink pairing race (see
+/// Failed before 06fda76 fixed it; the bug as found: the MAVLink pairing race (see
 /// `lockstep_over_a_pty_every_frame_is_answered_and_the_flight_completes`).
 #[test]
 fn mavlink_over_udp_host_udpout_board_udpin_lockstep_all_answered() {
@@ -207,7 +207,7 @@ fn mavlink_over_udp_host_udpout_board_udpin_lockstep_all_answered() {
 
 /// Over TCP (board listening, host connecting), lockstep.
 ///
-/// FAILS today in MAVLink: the pairing race (see
+/// Failed in MAVLink before 06fda76 fixed it; the bug as found: the pairing race (see
 /// `lockstep_over_a_pty_every_frame_is_answered_and_the_flight_completes`).
 fn over_tcp_lockstep_all_answered(p: ProtocolKind) {
     let what = proto_name(p);
