@@ -76,18 +76,17 @@ pub enum Trigger {
 }
 
 impl Trigger {
-    /// Every name `at_event` accepts: the flight events, then the board's.
-    pub const NAMES: &'static [&'static str] = &[
-        "liftoff",
-        "rail_exit",
-        "water_exhausted",
-        "burnout",
-        "apogee",
-        "deploy",
-        "impact",
-        "launch_detected",
-        "deploy_commanded",
-    ];
+    /// Every name `at_event` accepts: the flight events' names, then the board's.
+    pub const NAMES: [&'static str; EventKind::ALL.len() + 2] = {
+        let mut names = ["launch_detected"; EventKind::ALL.len() + 2];
+        let mut i = 0;
+        while i < EventKind::ALL.len() {
+            names[i] = EventKind::ALL[i].name();
+            i += 1;
+        }
+        names[i + 1] = "deploy_commanded";
+        names
+    };
 
     pub fn name(&self) -> &'static str {
         match self {
@@ -111,8 +110,9 @@ impl Trigger {
 
 impl<'de> Deserialize<'de> for Trigger {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        const NAMES: &[&str] = &Trigger::NAMES;
         let s = String::deserialize(d)?;
-        Trigger::from_name(&s).ok_or_else(|| serde::de::Error::unknown_variant(&s, Trigger::NAMES))
+        Trigger::from_name(&s).ok_or_else(|| serde::de::Error::unknown_variant(&s, NAMES))
     }
 }
 
@@ -825,7 +825,7 @@ mod tests {
     fn every_event_name_is_a_trigger_and_a_wrong_one_lists_them() {
         assert_eq!(Trigger::NAMES.len(), EventKind::ALL.len() + 2);
         for n in Trigger::NAMES {
-            assert_eq!(Trigger::from_name(n).map(|t| t.name()), Some(*n));
+            assert_eq!(Trigger::from_name(n).map(|t| t.name()), Some(n));
         }
         for k in EventKind::ALL {
             assert_eq!(Trigger::from_name(k.name()), Some(Trigger::Flight(k)));

@@ -267,9 +267,17 @@ pub struct ReceiverReport {
     pub board_heartbeats: u64,
     pub last_heartbeat: Option<Heartbeat>,
     pub duplicates: u64,
-    /// The answers to actuator tests, in arrival order (`sim-host preflight`).
+    /// The answers to actuator tests, in arrival order (`sim-host preflight`): at most
+    /// [`MAX_TEST_ACKS`], in room reserved up front, since in lockstep the physics thread
+    /// runs the receiver and must not allocate (an unasked answer from a board mid-flight
+    /// lands here too).
     pub test_acks: Vec<Result<protocol::ActuatorTestAck, protocol::mavlink::ActuatorTestError>>,
+    /// Answers beyond [`MAX_TEST_ACKS`], counted and dropped.
+    pub test_acks_dropped: u64,
 }
+
+/// Room for actuator-test answers (a preflight asks about 30 questions).
+pub const MAX_TEST_ACKS: usize = 256;
 
 /// The receiving side of a link: reads, decodes, pairs each command with its frame (seq,
 /// or the echoed time for MAVLink) for the latency, and hands it on. The receiver thread
@@ -301,7 +309,10 @@ impl Receiver {
             counters,
             last_seq: None,
             chunks: 0,
-            report: ReceiverReport::default(),
+            report: ReceiverReport {
+                test_acks: Vec::with_capacity(MAX_TEST_ACKS),
+                ..ReceiverReport::default()
+            },
         }
     }
 
@@ -362,7 +373,11 @@ impl Receiver {
                     None
                 }
                 Decoded::TestAck(a) => {
-                    report.test_acks.push(a);
+                    if report.test_acks.len() < MAX_TEST_ACKS {
+                        report.test_acks.push(a);
+                    } else {
+                        report.test_acks_dropped += 1;
+                    }
                     None
                 }
                 Decoded::Other => None,

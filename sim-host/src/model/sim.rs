@@ -348,7 +348,7 @@ impl EventKind {
         EventKind::Impact,
     ];
 
-    pub fn name(&self) -> &'static str {
+    pub const fn name(&self) -> &'static str {
         match self {
             EventKind::Liftoff => "liftoff",
             EventKind::RailExit => "rail_exit",
