@@ -173,3 +173,58 @@ fn the_anti_alias_filters_delay_is_modelled_so_a_rolling_flight_fits_to_the_nois
     assert!(with < 1.02, "{with}");
     assert!(without > 1.1, "{without}");
 }
+
+/// A flight of the blind benchmark's plan: its scenario, its hidden effects (parameters drawn
+/// from `seed` as `diagnose-bench` draws them) and the diagnosis of it.
+fn bench_case(
+    effects: &[&str],
+    seed: u64,
+) -> (
+    sim_host::gap::synth::SynthTruth,
+    sim_host::gap::diagnose::Diagnosis,
+) {
+    let sc = sim_host::gap::bench::bench_scenario().unwrap();
+    let mut spec = SynthSpec::new(sc.clone(), "elektron-1", "default, rail 85 deg", seed);
+    spec.effects = effects
+        .iter()
+        .map(|e| EffectSpec::parse(e).unwrap())
+        .collect();
+    let s = synth(&spec).unwrap();
+    let log = FlightLog::parse(&s.csv(), "bench.csv").unwrap();
+    let d = diagnose(&log, &sc, &DiagnoseConfig::default()).unwrap();
+    (s.truth, d)
+}
+
+#[test]
+fn a_fin_misalignment_is_fitted_from_the_roll_rate_and_explains_the_rolling_flight_alone() {
+    // diagnose-bench --seed 2026, plan case 4: a -1.962-degree fin offset on the 85-degree
+    // rail. Fitted to every channel at once the offset stopped at -1.61 degrees (the
+    // magnetometer's and the lateral axes' roll phase matched at the wrong rate), and a
+    // wind was then added to absorb what that left; fitted to the gyro's roll axis first it
+    // lands on the truth and nothing else is needed.
+    let (truth, d) = bench_case(&["fin_misalignment"], 4605901023443809816);
+    let true_deg = truth.effects[0].params["offset_deg"];
+    assert!((true_deg + 1.962).abs() < 1e-3, "{true_deg}");
+    assert_eq!(d.selected, ["fin_misalignment"], "{:?}", d.rounds);
+    let fitted_deg = d.steps[0].params[0].value;
+    // Within 0.01 degree (0.5 %: the gyro's residual scale error the calibration leaves).
+    assert!(
+        (fitted_deg - true_deg).abs() < 0.01,
+        "{fitted_deg} vs {true_deg}"
+    );
+}
+
+#[test]
+fn a_rail_friction_left_after_the_thrust_curve_is_found_by_a_screen_from_its_prior() {
+    // diagnose-bench --seed 2026, plan case 189: a 4 % thrust (discharge and pressure) error
+    // and a rail friction of 0.32. Screened from its round-1 fit (made without the thrust
+    // curve), the friction was not significant and only `thrust_curve` was named.
+    let (truth, d) = bench_case(&["rail_friction", "thrust_curve"], 8399555191225835055);
+    assert!((truth.effects[0].params["mu"] - 0.322).abs() < 1e-3);
+    assert!(
+        d.selected.iter().any(|s| s == "thrust_curve")
+            && d.selected.iter().any(|s| s == "rail_friction"),
+        "{:?}",
+        d.selected
+    );
+}

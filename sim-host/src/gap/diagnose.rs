@@ -145,6 +145,8 @@ pub(crate) enum Subset {
     Before(f64),
     After(f64),
     StreamsExcept(Stream),
+    /// One channel (axis) of one stream.
+    Channel(Stream, usize),
 }
 
 impl Subset {
@@ -155,7 +157,13 @@ impl Subset {
             Subset::StreamsExcept(x) => s.stream != x,
             Subset::Before(t) => s.t_s < t,
             Subset::After(t) => s.t_s >= t,
+            Subset::Channel(x, _) => s.stream == x,
         }
+    }
+
+    /// Whether channel `k` of a sample in the subset is in it.
+    fn has_channel(&self, k: usize) -> bool {
+        !matches!(*self, Subset::Channel(_, c) if c != k)
     }
 }
 
@@ -234,7 +242,7 @@ impl Engine<'_> {
         {
             let p = tr.reading(s.stream, &e, s.t_s - tau_s - sc.time_offset_s);
             for k in 0..s.stream.channels().len() {
-                if s.w[k] > 0.0 {
+                if s.w[k] > 0.0 && subset.has_channel(k) {
                     let r = s.y[k] - p[k];
                     out.push((i, k, r));
                     let w2 = s.w[k] * s.w[k];
@@ -368,6 +376,30 @@ impl Engine<'_> {
         subset: Subset,
     ) -> Option<FittedSet> {
         self.fit_set_holding(None, effects, start, subset, self.cfg.max_iterations)
+    }
+
+    /// One effect alone on every sample, from `nom`. The effect that drives the roll
+    /// (`fin_misalignment`) is also fitted to the gyro's roll axis alone first and then to
+    /// everything from there, and the better of that and the direct fit is kept: the roll
+    /// rate grows steadily with the fin offset, but what turns with the roll angle (the
+    /// magnetometer, the lateral gyro and accelerometer axes on an inclined rail) wraps, and
+    /// a direct fit can stop where those phases match at the wrong rate (docs/gap-diagnosis.md).
+    fn fit_single(&self, e: EffectName, nom: &FittedSet) -> Option<FittedSet> {
+        let direct = self.fit_set(&[e], Some(nom), Subset::All);
+        if e != EffectName::FinMisalignment {
+            return direct;
+        }
+        let staged = self
+            .fit_set(&[e], Some(nom), Subset::Channel(Stream::Gyro, 0))
+            .and_then(|g| self.fit_set(&[e], Some(&g), Subset::All));
+        match (direct, staged) {
+            (Some(d), Some(s)) => Some(if s.chi2 + s.chi2_prior < d.chi2 + d.chi2_prior {
+                s
+            } else {
+                d
+            }),
+            (d, s) => d.or(s),
+        }
     }
 
     /// [`Self::fit_set`] with the effects of `hold` kept at its values (they and their
@@ -862,7 +894,7 @@ pub fn diagnose_with_series(
         if !applicable(e, nominal, log) {
             continue;
         }
-        if let Some(fs) = eng.fit_set(&[e], Some(&nom), Subset::All) {
+        if let Some(fs) = eng.fit_single(e, &nom) {
             let d = nom.bic(f_eff) - fs.bic(f_eff);
             singles.push((fs, d));
         }
@@ -906,18 +938,14 @@ pub fn diagnose_with_series(
             nominal.vehicle.propulsion,
             crate::model::propulsion::PropulsionConfig::WaterThesis(_)
         );
-        let single_of = |e: EffectName| {
-            singles
-                .iter()
-                .find(|(f, _)| f.effects[0].0 == e)
-                .map(|(f, _)| f)
-        };
         let mut cands: Vec<(FittedSet, f64)> = Vec::new();
         if selected.is_empty() {
             cands = singles.clone();
         } else {
             // Screen every remaining candidate with the effects so far held at their values
-            // (what is left to explain), then refit the strongest few jointly.
+            // (what is left to explain), then refit the strongest few jointly. Each starts
+            // from its prior, not from its round-1 fit: that was fitted without the effects
+            // selected since and can be far off (a drag scale of 0.13 bent to mimic a roll).
             let mut screened: Vec<(EffectName, FittedSet, f64)> = Vec::new();
             for e in EffectName::ALL {
                 if selected.contains(&e) || !applicable(e, nominal, log) {
@@ -926,7 +954,7 @@ pub fn diagnose_with_series(
                 let Some(fs) = eng.fit_set_holding(
                     Some(&current),
                     &[e],
-                    single_of(e),
+                    None,
                     Subset::All,
                     cfg.screen_iterations,
                 ) else {
@@ -1351,6 +1379,25 @@ fn where_table(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_channel_subset_holds_one_axis_of_one_stream() {
+        let sample = |stream| Sample {
+            stream,
+            t_s: 1.0,
+            y: [0.0; 3],
+            w: [1.0; 3],
+            inv_noise: [1.0; 3],
+            phase: Phase::Coast,
+        };
+        let roll = Subset::Channel(Stream::Gyro, 0);
+        assert!(roll.has(&sample(Stream::Gyro)));
+        assert!(!roll.has(&sample(Stream::Accel)) && !roll.has(&sample(Stream::Mag)));
+        assert!(roll.has_channel(0) && !roll.has_channel(1) && !roll.has_channel(2));
+        // Every other subset keeps all of a sample's channels.
+        assert!((0..3).all(|k| Subset::All.has_channel(k)));
+        assert!((0..3).all(|k| Subset::Streams(&[Stream::Gyro]).has_channel(k)));
+    }
 
     #[test]
     fn effective_fraction_of_white_and_correlated_series() {
