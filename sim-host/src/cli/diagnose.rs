@@ -275,6 +275,15 @@ pub fn run_bench_cmd(a: &BenchArgs) -> anyhow::Result<()> {
         "seconds per flight (one core each): median {:.2}, max {:.2}; failures {}",
         r.seconds_per_flight_median, r.seconds_per_flight_max, r.failures
     );
+    println!(
+        "  the diagnosis alone: median {:.2}; by kind (generated and diagnosed / diagnosis alone): {}",
+        r.diagnose_seconds_median,
+        r.seconds_by_kind
+            .iter()
+            .map(|k| format!("{} {:.2} / {:.2}", k.kind, k.median_s, k.diagnose_median_s))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     println!("confusion (truth -> top-ranked: count):");
     for (t, p, n) in &r.confusion {
         println!("  {t:20} -> {p:20} {n}");

@@ -33,7 +33,10 @@ pub struct CaseResult {
     /// (fitted - true) / reported sigma of each parameter of correctly named effects.
     pub z: Vec<f64>,
     pub held_out_pct: Vec<f64>,
+    /// Wall time of the case: generating the flight and diagnosing it.
     pub seconds: f64,
+    /// Wall time of the diagnosis alone (what a user waits for on a recorded log).
+    pub diagnose_seconds: f64,
     pub error: Option<String>,
 }
 
@@ -75,8 +78,22 @@ pub struct BenchReport {
     pub held_out_median_pct: Option<f64>,
     pub seconds_per_flight_median: f64,
     pub seconds_per_flight_max: f64,
+    /// The diagnosis alone (without generating the flight).
+    pub diagnose_seconds_median: f64,
+    /// Per kind (`single`, `pair`, `none`, those with cases): the median seconds per flight,
+    /// generated and diagnosed, and of the diagnosis alone.
+    pub seconds_by_kind: Vec<KindSeconds>,
     pub failures: usize,
     pub results: Vec<CaseResult>,
+}
+
+/// Median seconds per flight of one kind of case.
+#[derive(Clone, Debug, Serialize)]
+pub struct KindSeconds {
+    pub kind: &'static str,
+    pub cases: usize,
+    pub median_s: f64,
+    pub diagnose_median_s: f64,
 }
 
 /// The bench's launch site: the built-in site with the rail tilted 5 degrees toward the
@@ -129,6 +146,7 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
         z: Vec::new(),
         held_out_pct: Vec::new(),
         seconds: 0.0,
+        diagnose_seconds: 0.0,
         error: None,
     };
     let r = (|| -> Result<(), String> {
@@ -142,7 +160,10 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
         out.truth_effects = s.truth.effects.clone();
         let log =
             FlightLog::parse(&s.csv(), &format!("bench-{i}.csv")).map_err(|e| e.to_string())?;
-        let d = diagnose(&log, &sc, &DiagnoseConfig::default())?;
+        let t_diagnose = std::time::Instant::now();
+        let d = diagnose(&log, &sc, &DiagnoseConfig::default());
+        out.diagnose_seconds = t_diagnose.elapsed().as_secs_f64();
+        let d = d?;
         let (direct, group) = named_by(&d);
         // A single is named when it is the top-ranked effect or in its group.
         let top = d.selected.first().cloned();
@@ -321,6 +342,23 @@ fn score(cases: usize, seed: u64, results: Vec<CaseResult>) -> BenchReport {
         .collect();
     let mut secs: Vec<f64> = results.iter().map(|r| r.seconds).collect();
     let smax = secs.iter().copied().fold(0.0, f64::max);
+    let mut diag_secs: Vec<f64> = results.iter().map(|r| r.diagnose_seconds).collect();
+    let seconds_by_kind = ["single", "pair", "none"]
+        .into_iter()
+        .filter_map(|kind| {
+            let of = |f: fn(&CaseResult) -> f64| -> Vec<f64> {
+                results.iter().filter(|r| r.kind == kind).map(f).collect()
+            };
+            let mut total = of(|r| r.seconds);
+            let mut diag = of(|r| r.diagnose_seconds);
+            Some(KindSeconds {
+                kind,
+                cases: total.len(),
+                median_s: median(&mut total)?,
+                diagnose_median_s: median(&mut diag)?,
+            })
+        })
+        .collect();
     BenchReport {
         cases,
         seed,
@@ -334,6 +372,8 @@ fn score(cases: usize, seed: u64, results: Vec<CaseResult>) -> BenchReport {
         held_out_median_pct: median(&mut held),
         seconds_per_flight_median: median(&mut secs).unwrap_or(0.0),
         seconds_per_flight_max: smax,
+        diagnose_seconds_median: median(&mut diag_secs).unwrap_or(0.0),
+        seconds_by_kind,
         failures: results.iter().filter(|r| r.error.is_some()).count(),
         results,
     }
@@ -378,23 +418,39 @@ mod tests {
             z: vec![0.5, -3.0],
             held_out_pct: vec![80.0],
             seconds: 1.0,
+            diagnose_seconds: 0.5,
             error: None,
         };
-        let r = score(
-            4,
-            1,
-            vec![
-                case("single", &["drag"], &["drag"], &["drag"]),
-                case("single", &["wind"], &["drag"], &[]),
-                case(
-                    "pair",
-                    &["drag", "wind"],
-                    &["drag", "wind"],
-                    &["drag", "wind"],
-                ),
-                case("none", &[], &["drag"], &[]),
-            ],
+        let mut cases = vec![
+            case("single", &["drag"], &["drag"], &["drag"]),
+            case("single", &["wind"], &["drag"], &[]),
+            case(
+                "pair",
+                &["drag", "wind"],
+                &["drag", "wind"],
+                &["drag", "wind"],
+            ),
+            case("none", &[], &["drag"], &[]),
+        ];
+        cases[1].seconds = 3.0;
+        cases[1].diagnose_seconds = 2.5;
+        let r = score(4, 1, cases);
+        // Per kind, the (upper) median of the generated-and-diagnosed and the diagnosis-alone
+        // seconds.
+        let by_kind: Vec<(&str, usize, f64, f64)> = r
+            .seconds_by_kind
+            .iter()
+            .map(|k| (k.kind, k.cases, k.median_s, k.diagnose_median_s))
+            .collect();
+        assert_eq!(
+            by_kind,
+            [
+                ("single", 2, 3.0, 2.5),
+                ("pair", 1, 1.0, 0.5),
+                ("none", 1, 1.0, 0.5)
+            ]
         );
+        assert_eq!(r.diagnose_seconds_median, 0.5);
         assert_eq!((r.top1_single.k, r.top1_single.n), (1, 2));
         assert_eq!((r.pair_both_named.k, r.pair_both_named.n), (1, 1));
         assert_eq!((r.false_alarms.k, r.false_alarms.n), (1, 1));
