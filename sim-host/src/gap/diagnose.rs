@@ -71,11 +71,14 @@ pub struct DiagnoseConfig {
     /// e.g. a HIL `RUN.csv`). The fitted model flies far below its cut-off, where the filter
     /// is a pure delay: its group delay `sqrt(2) / (2 pi f_c)` is added to the IMU's latency.
     pub imu_anti_alias_fraction: f64,
-    /// Levenberg-Marquardt iterations per fit at most (each flies the model once per
-    /// physical parameter plus once).
+    /// MINPACK's patience per fit: at most `max_iterations (k + 1)` residual evaluations
+    /// besides the Jacobians (k parameters; a Jacobian flies the model once per physical
+    /// parameter).
     pub max_iterations: usize,
     /// The same for the conditional screen of the rounds after the first (it only ranks the
-    /// candidates; the strongest are then refitted with `max_iterations`).
+    /// candidates; the strongest are then refitted with `max_iterations`). A real cap of as
+    /// many Jacobians instead cost pairs (30/50 against 40/50 named) and saved no time
+    /// (BENCHMARKS.md).
     pub screen_iterations: usize,
     pub align: AlignConfig,
 }
