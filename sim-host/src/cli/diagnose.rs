@@ -45,14 +45,15 @@ impl LogArgs {
         Ok((log, sc))
     }
 
-    /// The diagnosis settings for this log: the IMU filter as given, else by the log's kind.
-    fn config(&self) -> anyhow::Result<DiagnoseConfig> {
+    /// The diagnosis settings for `log` (read from this file): the IMU filter as given, else
+    /// by the log's kind.
+    fn config(&self, log: &FlightLog) -> anyhow::Result<DiagnoseConfig> {
         let fraction = match self.imu_anti_alias_fraction {
             Some(f) if f.is_finite() && (0.0..0.5).contains(&f) => f,
             Some(f) => anyhow::bail!(
                 "--imu-anti-alias-fraction: must be in [0, 0.5) (a cut-off below Nyquist), got {f}"
             ),
-            None if is_hil_run_log(Path::new(&self.log)) => 0.0,
+            None if log.hil_run => 0.0,
             None => DiagnoseConfig::default().imu_anti_alias_fraction,
         };
         Ok(DiagnoseConfig {
@@ -60,15 +61,6 @@ impl LogArgs {
             ..DiagnoseConfig::default()
         })
     }
-}
-
-/// A `sim-host run --out` RUN.csv: its header carries the ground truth (`truth_t_s`).
-fn is_hil_run_log(path: &Path) -> bool {
-    std::fs::read_to_string(path).is_ok_and(|text| {
-        text.lines()
-            .find(|l| !l.starts_with('#') && !l.trim().is_empty())
-            .is_some_and(|header| header.split(',').any(|c| c.trim() == "truth_t_s"))
-    })
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -188,7 +180,7 @@ fn print_report(d: &Diagnosis) {
 pub fn run(a: &Args) -> anyhow::Result<()> {
     let (log, sc) = a.input.load()?;
     let (d, series, phases) =
-        diagnose_with_series(&log, &sc, &a.input.config()?).map_err(anyhow::Error::msg)?;
+        diagnose_with_series(&log, &sc, &a.input.config(&log)?).map_err(anyhow::Error::msg)?;
     if let Some(dir) = &a.out_dir {
         let files = write_residual_plots(Path::new(dir), &series, &phases, &d.selected)
             .map_err(anyhow::Error::msg)?;
@@ -315,8 +307,8 @@ pub fn run_calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
             std::fs::read_to_string(vehicle).with_context(|| format!("cannot read {vehicle}"))?
         }
     };
-    let c =
-        calibrate(&log, &sc, &text, &a.params, &a.input.config()?).map_err(anyhow::Error::msg)?;
+    let c = calibrate(&log, &sc, &text, &a.params, &a.input.config(&log)?)
+        .map_err(anyhow::Error::msg)?;
     std::fs::write(&a.out, &c.toml).with_context(|| format!("cannot write {}", a.out))?;
     if a.json {
         println!("{}", serde_json::to_string(&c)?);
@@ -368,7 +360,10 @@ mod tests {
         )
         .unwrap();
         std::fs::write(&rec, "t_s,ax_mps2,ay_mps2,az_mps2\n0,9.8,0,0\n").unwrap();
-        let f = |p: &Path, x| args(p, x).config().map(|c| c.imu_anti_alias_fraction);
+        let f = |p: &Path, x| {
+            let log = FlightLog::read(p).unwrap();
+            args(p, x).config(&log).map(|c| c.imu_anti_alias_fraction)
+        };
         assert_eq!(f(&hil, None).unwrap(), 0.0);
         assert_eq!(f(&rec, None).unwrap(), 0.25);
         assert_eq!(f(&hil, Some(0.2)).unwrap(), 0.2);

@@ -263,6 +263,9 @@ pub struct FlightLog {
     /// The accelerometer (always present, possibly without samples), then the optional
     /// streams whose columns the log has, in [`Stream::ALL`] order.
     pub streams: Vec<Series>,
+    /// A `sim-host run --out` RUN.csv: its header carries the ground truth (`truth_t_s`),
+    /// and its sensor values are the ones sent (no logger anti-alias filter).
+    pub hil_run: bool,
 }
 
 fn err(file: &str, line: usize, reason: impl Into<String>) -> LogError {
@@ -712,6 +715,7 @@ impl FlightLog {
             rows_t_s,
             rows_line,
             streams,
+            hil_run: col("truth_t_s").is_some(),
         })
     }
 
@@ -794,6 +798,7 @@ impl FlightLog {
             rows_line: vec![0; rows_t_s.len()],
             rows_t_s,
             streams,
+            hil_run: false,
         })
     }
 
