@@ -352,10 +352,16 @@ impl Board {
         }
     }
 
+    /// The trim of fin `fin` in force: the configured trim, within the deflection limit (a
+    /// limit set below the trim, by the config or a host's Hello, caps the trim too).
+    fn trim_in_force_rad(&self, fin: usize) -> f32 {
+        let trim = self.trim_rad.get(fin).copied().unwrap_or(0.0);
+        crate::controller::clamp_sym(trim, self.max_fin_rad())
+    }
+
     /// The travel of fin `fin` about its trim: the deflection limit less the trim's size.
     pub fn travel_rad(&self, fin: usize) -> f32 {
-        let trim = self.trim_rad.get(fin).copied().unwrap_or(0.0);
-        let travel = self.max_fin_rad() - trim.abs();
+        let travel = self.max_fin_rad() - self.trim_in_force_rad(fin).abs();
         if travel > 0.0 {
             travel
         } else {
@@ -367,7 +373,7 @@ impl Board {
     fn trimmed(&self, u: [f32; 4]) -> [f32; 4] {
         let mut out = [0.0; 4];
         for (i, o) in out.iter_mut().enumerate() {
-            *o = self.trim_rad[i] + crate::controller::clamp_sym(u[i], self.travel_rad(i));
+            *o = self.trim_in_force_rad(i) + crate::controller::clamp_sym(u[i], self.travel_rad(i));
         }
         out
     }
@@ -400,9 +406,9 @@ impl Board {
         }
     }
 
-    /// The servo trims in force, rad.
+    /// The servo trims in force, rad (each within the deflection limit).
     pub fn trim_rad(&self) -> [f32; 4] {
-        self.trim_rad
+        core::array::from_fn(|i| self.trim_in_force_rad(i))
     }
 
     /// Whether an actuator test drives the fins.
@@ -423,7 +429,7 @@ impl Board {
         inc(&mut self.counters.commands);
         Some(FinCommand {
             seq: self.last_seq.unwrap_or(0),
-            fin_rad: self.trim_rad,
+            fin_rad: self.trim_rad(),
             flags: self.flags(),
         })
     }
@@ -879,6 +885,35 @@ mod tests {
         assert!(nan.check().is_err());
         assert_eq!(Board::new(bad).trim_rad()[2], -MAX_TRIM_RAD);
         assert_eq!(Board::new(nan).trim_rad()[0], 0.0);
+    }
+
+    #[test]
+    fn a_deflection_limit_below_a_trim_caps_the_trim_on_the_pad_in_flight_and_in_failsafe() {
+        // A 3-degree trim (the most allowed) with a 2-degree limit: the fin never goes past
+        // 2 degrees, whatever asks for it.
+        let deg = core::f32::consts::PI / 180.0;
+        let cfg = BoardConfig {
+            mode: Mode::RateDamping,
+            trim_rad: [MAX_TRIM_RAD, 0.0, 0.0, -MAX_TRIM_RAD],
+            max_fin_rad: 2.0 * deg,
+            ..Default::default()
+        };
+        assert_eq!(cfg.check(), Ok(()));
+        let mut b = Board::new(cfg);
+        let max = b.max_fin_rad();
+        assert_eq!(b.trim_rad(), [max, 0.0, 0.0, -max]);
+        assert_eq!(b.travel_rad(0), 0.0);
+        let c = b.on_sensor_frame(&frame(0, 0, G_MPS2, [0.0, 0.0, 0.0]), 0);
+        assert_eq!(c.fin_rad, [max, 0.0, 0.0, -max]);
+        for k in 1..40u64 {
+            let c = b.on_sensor_frame(
+                &frame(k as u32, k * 1000, 50.0, [-100.0, 0.0, 0.0]),
+                k * 1000,
+            );
+            assert!(c.fin_rad.iter().all(|f| f.abs() <= max + 1e-7), "{c:?}");
+        }
+        let f = b.poll(1_000_000).unwrap();
+        assert_eq!(f.fin_rad, [max, 0.0, 0.0, -max]);
     }
 
     #[test]
