@@ -303,7 +303,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     }
     let count = |d: Dir, k: &str| rows.iter().filter(|r| r.dir == d && r.kind == k).count();
     let summary = json!({
-        "protocol": if p == ProtocolKind::Mavlink { "mavlink" } else { "postcard" },
+        "protocol": p.name(),
         "chunks": cap.chunks.len(),
         "h2b_bytes": cap.chunks.iter().filter(|c| c.dir == Dir::HostToBoard).map(|c| c.bytes.len()).sum::<usize>(),
         "b2h_bytes": cap.chunks.iter().filter(|c| c.dir == Dir::BoardToHost).map(|c| c.bytes.len()).sum::<usize>(),

@@ -21,7 +21,7 @@
 //! It prints a pass/fail table (`--json`: one object) and exits non-zero on any fail. A board
 //! that does not answer is an error after `--timeout-ms` (postcard: no Hello in 3 s).
 use super::replay_log::{connect, BoardLink};
-use super::run::{build_sensors, check_rates};
+use super::run::{build_sensors, check_rates, vehicle_max_fin_rad};
 use super::simulate::build_flight;
 use crate::hil::clock::{Clock, MonotonicClock};
 use crate::hil::codec::ProtocolKind;
@@ -63,10 +63,11 @@ pub struct Args {
     /// Sensor frame rate, Hz (must divide --rate-hz).
     #[arg(long, default_value_t = 500)]
     pub frame_rate_hz: u64,
-    /// The deflection limit the host announces, deg; in MAVLink (no Hello) also the scale of
-    /// the board's controls, so it must be the board's limit. Postcard uses the board's Hello.
-    #[arg(long, default_value_t = 15.0)]
-    pub max_fin_deg: f32,
+    /// The deflection limit the host announces, deg (default: the vehicle's, as `run`); in
+    /// MAVLink (no Hello) also the scale of the board's controls, so it must be the board's
+    /// limit. Postcard uses the board's Hello.
+    #[arg(long)]
+    pub max_fin_deg: Option<f32>,
     /// The targets each fin is asked for, -1..1 of its travel about its trim.
     #[arg(long, default_value = "-1,-0.5,0,0.5,1", allow_hyphen_values = true)]
     pub steps: String,
@@ -105,7 +106,7 @@ impl Args {
             seed: 1,
             rate_hz: 1000,
             frame_rate_hz: 500,
-            max_fin_deg: 15.0,
+            max_fin_deg: None,
             steps: "-1,-0.5,0,0.5,1".into(),
             tolerance_deg: 0.5,
             max_trim_deg: 3.0,
@@ -121,6 +122,8 @@ impl Args {
 /// Pad sensor frames: the vehicle at rest on the rail before ignition, through `run`'s
 /// sensor models, with an optional body rate added (the damping check).
 pub struct PadFrames {
+    /// The vehicle's deflection limit, rad (the default the host announces).
+    pub vehicle_max_fin_rad: f32,
     sensors: Sensors,
     truth: Truth,
     rate_hz: u64,
@@ -139,6 +142,7 @@ impl PadFrames {
             .model
             .derivative(-1.0, &flight.x, flight.mode, &flight.inputs);
         Ok(PadFrames {
+            vehicle_max_fin_rad: vehicle_max_fin_rad(&flight),
             sensors,
             truth: Truth::from_flight_loads(&flight, &loads),
             rate_hz: a.rate_hz,
@@ -257,13 +261,19 @@ impl Bench {
         }
     }
 
-    /// Ask for an actuator test and stream frames until its answer (or the timeout).
+    /// Ask for an actuator test and stream frames until its answer (or the timeout): the
+    /// first answer after the request that names its fin (a late answer to an earlier
+    /// request, for another fin, is skipped).
     fn request(&mut self, t: ActuatorTest) -> Result<ActuatorTestAck, String> {
         let n0 = self.link.rx.report.test_acks.len();
         self.link.tx.send_items(&[Outgoing::ActuatorTest(t)]);
         let t0 = self.clock.now_ns();
         loop {
-            if let Some(r) = self.link.rx.report.test_acks.get(n0) {
+            let answer = self.link.rx.report.test_acks
+                [n0.min(self.link.rx.report.test_acks.len())..]
+                .iter()
+                .find(|r| r.as_ref().map_or(true, |a| a.fin == t.fin));
+            if let Some(r) = answer {
                 return (*r).map_err(|e: ActuatorTestError| format!("the board answered: {e}"));
             }
             if self.clock.now_ns() - t0 > self.timeout.as_nanos() as u64 {
@@ -345,6 +355,10 @@ impl Outcome {
     }
 }
 
+/// Targets per fin at most: four fins' worth and the controller check stay within the
+/// answers the host keeps ([`crate::hil::link_io::MAX_TEST_ACKS`]).
+const MAX_STEPS: usize = 32;
+
 fn parse_steps(s: &str) -> anyhow::Result<Vec<f32>> {
     let mut v = Vec::new();
     for x in s.split(',') {
@@ -362,6 +376,13 @@ fn parse_steps(s: &str) -> anyhow::Result<Vec<f32>> {
     if !(v.contains(&-1.0) && v.contains(&1.0) && v.len() >= 2) {
         anyhow::bail!("--steps must include -1 and 1 (the full travel), got `{s}`");
     }
+    if v.len() > MAX_STEPS {
+        anyhow::bail!(
+            "--steps: {} targets, at most {MAX_STEPS} (the host keeps {} answers per run)",
+            v.len(),
+            crate::hil::link_io::MAX_TEST_ACKS
+        );
+    }
     Ok(v)
 }
 
@@ -377,15 +398,17 @@ pub fn preflight(a: &Args) -> anyhow::Result<Outcome> {
             anyhow::bail!("{k} must be > 0, got {v}");
         }
     }
-    if !(a.max_fin_deg.is_finite() && a.max_fin_deg > 0.0) {
-        anyhow::bail!("--max-fin-deg must be > 0, got {}", a.max_fin_deg);
+    if let Some(m) = a.max_fin_deg.filter(|m| !(m.is_finite() && *m > 0.0)) {
+        anyhow::bail!("--max-fin-deg must be > 0, got {m}");
     }
     let pad = PadFrames::new(a)?;
     let spec: LinkSpec = a
         .link
         .parse()
         .map_err(|e| anyhow::anyhow!("--link {}: {e}", a.link))?;
-    let host_max_rad = a.max_fin_deg.to_radians();
+    let host_max_rad = a
+        .max_fin_deg
+        .map_or(pad.vehicle_max_fin_rad, f32::to_radians);
     let link = connect(
         &spec,
         a.protocol,
@@ -411,13 +434,15 @@ pub fn preflight(a: &Args) -> anyhow::Result<Outcome> {
         failsafes: 0,
         timeout: Duration::from_millis(a.timeout_ms),
     };
-    let settle = (a.settle_ms * a.frame_rate_hz / 1000).max(2);
+    let settle = (a.settle_ms.saturating_mul(a.frame_rate_hz) / 1000).max(2);
     let tol = a.tolerance_deg;
     let mut checks = Vec::new();
 
     // The board answers, on the pad: its angles now are the trims.
     let mut warm = b.frames(settle, [0.0; 3]);
-    let give_up = clock.now_ns() + b.timeout.as_nanos() as u64;
+    let give_up = clock
+        .now_ns()
+        .saturating_add(u64::try_from(b.timeout.as_nanos()).unwrap_or(u64::MAX));
     while warm.is_empty() && clock.now_ns() < give_up {
         warm = b.frames(settle, [0.0; 3]);
     }
@@ -452,8 +477,8 @@ pub fn preflight(a: &Args) -> anyhow::Result<Outcome> {
     }
 
     // Each fin through the steps.
-    let hold_ms =
-        (a.settle_ms + a.timeout_ms + 500).min(u64::from(actuator_test::MAX_HOLD_MS)) as u16;
+    let hold_ms = (a.settle_ms.saturating_add(a.timeout_ms).saturating_add(500))
+        .min(u64::from(actuator_test::MAX_HOLD_MS)) as u16;
     let mut all_steps = Vec::new();
     for (fin, &fin_name) in FINS.iter().enumerate() {
         let name = Some(fin_name);
@@ -559,7 +584,10 @@ pub fn preflight(a: &Args) -> anyhow::Result<Outcome> {
 
 /// Direction, travel and the other fins for one fin's steps (sorted by target).
 pub fn fin_checks(fin: usize, steps: &[Step], tol_deg: f64) -> Vec<Check> {
-    let name = Some(FINS[fin]);
+    let (Some(&fin_name), false) = (FINS.get(fin), steps.is_empty()) else {
+        return Vec::new();
+    };
+    let name = Some(fin_name);
     let missing: Vec<String> = steps
         .iter()
         .filter(|s| s.measured_deg.is_none())
@@ -866,6 +894,41 @@ mod tests {
         assert!(parse_steps("0,1").is_err());
         assert!(parse_steps("-1,2").is_err());
         assert!(parse_steps("-1,x,1").is_err());
+        // At most 32 targets per fin: the host keeps 256 answers per run.
+        let many: Vec<String> = (0..=32)
+            .map(|i| format!("{}", -1.0 + i as f32 / 16.0))
+            .collect();
+        let e = parse_steps(&many.join(",")).unwrap_err().to_string();
+        assert!(e.contains("33 targets, at most 32"), "{e}");
+    }
+
+    #[test]
+    fn the_announced_limit_defaults_to_the_vehicles() {
+        // presets/elektron-1.toml: max_deflection_deg = 15.0; the same vehicle edited to 10.
+        let mut a = Args::new("udpout:127.0.0.1:9".into(), ProtocolKind::Mavlink);
+        let limit = |a: &Args| PadFrames::new(a).unwrap().vehicle_max_fin_rad.to_degrees();
+        assert!((limit(&a) - 15.0).abs() < 1e-4);
+        let text = crate::model::vehicle::preset_text("elektron-1").unwrap();
+        assert!(text.contains("max_deflection_deg = 15.0"));
+        let path =
+            std::env::temp_dir().join(format!("preflight-limit-{}.toml", std::process::id()));
+        std::fs::write(
+            &path,
+            text.replace("max_deflection_deg = 15.0", "max_deflection_deg = 10.0"),
+        )
+        .unwrap();
+        a.vehicle = path.display().to_string();
+        let ten = limit(&a);
+        let _ = std::fs::remove_file(&path);
+        assert!((ten - 10.0).abs() < 1e-4, "{ten}");
+    }
+
+    #[test]
+    fn fin_checks_of_no_steps_or_no_such_fin_are_empty() {
+        assert!(fin_checks(0, &[], 0.5).is_empty());
+        let one = [step(-1.0, -15.0, -15.0), step(1.0, 15.0, 15.0)];
+        assert!(fin_checks(4, &one, 0.5).is_empty());
+        assert!(!fin_checks(0, &one, 0.5).is_empty());
     }
 
     #[test]

@@ -328,7 +328,7 @@ pub fn summarize(frames: &[(f64, SensorFrame)], r: &Replay, a: &Args) -> serde_j
     json!({
         "log": a.log,
         "link": a.link,
-        "protocol": if a.protocol == ProtocolKind::Mavlink { "mavlink" } else { "postcard" },
+        "protocol": a.protocol.name(),
         "mode": if a.mode == ModeArg::Lockstep { "lockstep" } else { "realtime" },
         "frames": frames.len(),
         "answered": answered.len(),

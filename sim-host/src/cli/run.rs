@@ -5,7 +5,7 @@ use crate::hil::runlog::RunLog;
 use crate::hil::session::{HostCommands, OnTimeout, Pace, RunConfig};
 use crate::hil::{self, RunResult, RunSetup};
 use crate::model::sequence::Sequence;
-use crate::model::sim::SiteConfig;
+use crate::model::sim::{Flight, SiteConfig};
 use crate::sensors::{SensorSetup, Sensors, SensorsConfig};
 use crate::views::dashboard::{Dashboard, DashboardArgs};
 use anyhow::Context;
@@ -123,6 +123,18 @@ pub fn check_rates(rate_hz: u64, frame_rate_hz: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The vehicle's fin deflection limit, rad (0.26 rad when it has no `[fins]`): what the host
+/// announces, and MAVLink's control scale.
+pub fn vehicle_max_fin_rad(flight: &Flight) -> f32 {
+    flight
+        .model
+        .vehicle
+        .fins
+        .as_ref()
+        .map(|f| f.max_deflection_rad as f32)
+        .unwrap_or(0.26)
+}
+
 /// The sensor suite of a run of `flight` at `site`, stepped at `rate_hz`: `--sensors FILE`,
 /// else the vehicle file's `[sensors]`, else the defaults ([`sensors_config`]).
 pub fn build_sensors(
@@ -185,13 +197,7 @@ pub fn setup(a: &Args) -> anyhow::Result<(RunSetup, SiteConfig)> {
         }
         None => None,
     };
-    let max_fin_rad = flight
-        .model
-        .vehicle
-        .fins
-        .as_ref()
-        .map(|f| f.max_deflection_rad as f32)
-        .unwrap_or(0.26);
+    let max_fin_rad = vehicle_max_fin_rad(&flight);
     let cfg = RunConfig {
         physics_rate_hz: a.rate_hz,
         frame_rate_hz: a.frame_rate_hz,
@@ -246,7 +252,7 @@ pub fn run_summary(r: &RunResult, site: &SiteConfig, a: &Args) -> serde_json::Va
         "rate_hz": a.rate_hz,
         "frame_rate_hz": a.frame_rate_hz,
         "mode": if a.mode == ModeArg::Lockstep { "lockstep" } else { "realtime" },
-        "protocol": if a.protocol == ProtocolKind::Mavlink { "mavlink" } else { "postcard" },
+        "protocol": a.protocol.name(),
         "link": a.link,
         "period_jitter_us": if a.mode == ModeArg::Realtime { p.jitter.summary_json() } else { serde_json::Value::Null },
         "missed_deadlines": p.missed_deadlines,
@@ -418,7 +424,7 @@ pub fn start_dashboard(a: &Args, setup: &mut RunSetup) -> anyhow::Result<Option<
         "mode": "live",
         "title": format!("{} ({})", a.vehicle, a.link.as_deref().unwrap_or("no board")),
         "pace": if a.mode == ModeArg::Lockstep { "lockstep" } else { "realtime" },
-        "protocol": if a.protocol == ProtocolKind::Mavlink { "mavlink" } else { "postcard" },
+        "protocol": a.protocol.name(),
         "duration_s": a.duration_s,
     });
     let cpus = setup.cfg.cpu_plan.as_ref().map(|p| p.others.clone());

@@ -181,11 +181,7 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
             .map_err(|e| anyhow::anyhow!("cannot open link {spec}: {e}"))?;
         let (tx, rx) = match &capture {
             Some(path) => {
-                let name = if protocol == ProtocolKind::Mavlink {
-                    "mavlink"
-                } else {
-                    "postcard"
-                };
+                let name = protocol.name();
                 let (pair, c) = capture::start(path, name, &spec.to_string(), tx, rx)?;
                 capture_run = Some(c);
                 pair
