@@ -274,16 +274,6 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_time()
         .build()?;
-    // This thread runs the log task (and the dashboard's tap): in a realtime run it too keeps
-    // off the physics CPU while the flight lasts. Measured (bench/dashboard-bench.sh): with the
-    // dashboard's tap on this unpinned thread the physics thread's p99.9 lateness grew.
-    let restore_cpus = match (&cfg.cpu_plan, cfg.pace) {
-        (Some(plan), Pace::Realtime) => {
-            let all = clock::allowed_cpus();
-            clock::pin_current_thread(&plan.others).ok().map(|()| all)
-        }
-        _ => None,
-    };
     let cfg2 = cfg.clone();
     let physics_cell = physics_thread.clone();
     let physics = std::thread::Builder::new()
@@ -299,6 +289,18 @@ pub fn run(setup: RunSetup) -> anyhow::Result<RunResult> {
                 truth_every_frames,
             )
         })?;
+
+    // This thread runs the log task (and the dashboard's tap): in a realtime run it too keeps
+    // off the physics CPU while the flight lasts (pinned after the spawn: the physics thread
+    // pins itself, and a failed spawn leaves this thread as it was). Measured (bench/dashboard-bench.sh): with the
+    // dashboard's tap on this unpinned thread the physics thread's p99.9 lateness grew.
+    let restore_cpus = match (&cfg.cpu_plan, cfg.pace) {
+        (Some(plan), Pace::Realtime) => {
+            let all = clock::allowed_cpus();
+            clock::pin_current_thread(&plan.others).ok().map(|()| all)
+        }
+        _ => None,
+    };
 
     let c_status = counters.clone();
     let c_log = counters.clone();
