@@ -272,7 +272,10 @@ pub fn run_bench_cmd(a: &BenchArgs) -> anyhow::Result<()> {
         r.diagnose_seconds_median,
         r.seconds_by_kind
             .iter()
-            .map(|k| format!("{} {:.2} / {:.2}", k.kind, k.median_s, k.diagnose_median_s))
+            .map(|k| format!(
+                "{} {:.2} / {:.2} ({:.0} model flights)",
+                k.kind, k.median_s, k.diagnose_median_s, k.flights_median
+            ))
             .collect::<Vec<_>>()
             .join(", ")
     );

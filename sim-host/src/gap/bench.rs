@@ -37,6 +37,8 @@ pub struct CaseResult {
     pub seconds: f64,
     /// Wall time of the diagnosis alone (what a user waits for on a recorded log).
     pub diagnose_seconds: f64,
+    /// Model flights the diagnosis flew (its cost, whatever the machine).
+    pub flights: usize,
     pub error: Option<String>,
 }
 
@@ -94,6 +96,8 @@ pub struct KindSeconds {
     pub cases: usize,
     pub median_s: f64,
     pub diagnose_median_s: f64,
+    /// The median number of model flights per diagnosis.
+    pub flights_median: f64,
 }
 
 /// The bench's launch site: the built-in site with the rail tilted 5 degrees toward the
@@ -147,6 +151,7 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
         held_out_pct: Vec::new(),
         seconds: 0.0,
         diagnose_seconds: 0.0,
+        flights: 0,
         error: None,
     };
     let r = (|| -> Result<(), String> {
@@ -164,6 +169,7 @@ fn run_case(i: usize, seed: u64, kind: &'static str, effects: Vec<EffectName>) -
         let d = diagnose(&log, &sc, &DiagnoseConfig::default());
         out.diagnose_seconds = t_diagnose.elapsed().as_secs_f64();
         let d = d?;
+        out.flights = d.flights;
         let (direct, group) = named_by(&d);
         // A single is named when it is the top-ranked effect or in its group.
         let top = d.selected.first().cloned();
@@ -351,11 +357,13 @@ fn score(cases: usize, seed: u64, results: Vec<CaseResult>) -> BenchReport {
             };
             let mut total = of(|r| r.seconds);
             let mut diag = of(|r| r.diagnose_seconds);
+            let mut flights = of(|r| r.flights as f64);
             Some(KindSeconds {
                 kind,
                 cases: total.len(),
                 median_s: median(&mut total)?,
                 diagnose_median_s: median(&mut diag)?,
+                flights_median: median(&mut flights)?,
             })
         })
         .collect();
@@ -419,6 +427,7 @@ mod tests {
             held_out_pct: vec![80.0],
             seconds: 1.0,
             diagnose_seconds: 0.5,
+            flights: 100,
             error: None,
         };
         let mut cases = vec![
@@ -434,20 +443,29 @@ mod tests {
         ];
         cases[1].seconds = 3.0;
         cases[1].diagnose_seconds = 2.5;
+        cases[1].flights = 300;
         let r = score(4, 1, cases);
         // Per kind, the (upper) median of the generated-and-diagnosed and the diagnosis-alone
         // seconds.
-        let by_kind: Vec<(&str, usize, f64, f64)> = r
+        let by_kind: Vec<(&str, usize, f64, f64, f64)> = r
             .seconds_by_kind
             .iter()
-            .map(|k| (k.kind, k.cases, k.median_s, k.diagnose_median_s))
+            .map(|k| {
+                (
+                    k.kind,
+                    k.cases,
+                    k.median_s,
+                    k.diagnose_median_s,
+                    k.flights_median,
+                )
+            })
             .collect();
         assert_eq!(
             by_kind,
             [
-                ("single", 2, 3.0, 2.5),
-                ("pair", 1, 1.0, 0.5),
-                ("none", 1, 1.0, 0.5)
+                ("single", 2, 3.0, 2.5, 300.0),
+                ("pair", 1, 1.0, 0.5, 100.0),
+                ("none", 1, 1.0, 0.5, 100.0)
             ]
         );
         assert_eq!(r.diagnose_seconds_median, 0.5);

@@ -58,6 +58,9 @@ pub struct DiagnoseConfig {
     /// After the first round every remaining candidate is fitted with the effects so far
     /// held; only this many of the strongest are then refitted jointly.
     pub shortlist: usize,
+    /// The first round screens every candidate with the nominal's calibration nuisance held;
+    /// this many of the strongest are then fitted with it free.
+    pub shortlist_first: usize,
     /// Model-error floor added in quadrature to each stream's pad noise in the fit weights:
     /// the nominal model is not exact even without effects (integration, sub-models).
     pub floor_accel_mps2: f64,
@@ -94,6 +97,7 @@ impl Default for DiagnoseConfig {
             indistinguishable_frac: 0.1,
             max_effects: 3,
             shortlist: 3,
+            shortlist_first: 4,
             max_rate_hz: 250.0,
             min_gain_frac: 0.2,
             min_gain_frac_later: 0.1,
@@ -381,20 +385,33 @@ impl Engine<'_> {
         self.fit_set_holding(None, effects, start, subset, self.cfg.max_iterations)
     }
 
-    /// One effect alone on every sample, from `nom`. The effect that drives the roll
-    /// (`fin_misalignment`) is also fitted to the gyro's roll axis alone first and then to
-    /// everything from there, and the better of that and the direct fit is kept: the roll
-    /// rate grows steadily with the fin offset, but what turns with the roll angle (the
-    /// magnetometer, the lateral gyro and accelerometer axes on an inclined rail) wraps, and
-    /// a direct fit can stop where those phases match at the wrong rate (docs/gap-diagnosis.md).
-    fn fit_single(&self, e: EffectName, nom: &FittedSet) -> Option<FittedSet> {
-        let direct = self.fit_set(&[e], Some(nom), Subset::All);
+    /// One effect alone on every sample, from `nom`, as a screen: with the calibration
+    /// nuisance of `nom` held (but what the effect mirrors). Every candidate of the first
+    /// round is screened so; the strongest are then fitted with the nuisance free from there.
+    /// The effect that drives the roll (`fin_misalignment`) is also fitted to the gyro's roll
+    /// axis alone first and then to everything from there, and the better of that and the
+    /// direct fit is kept: the roll rate grows steadily with the fin offset, but what turns
+    /// with the roll angle (the magnetometer, the lateral gyro and accelerometer axes on an
+    /// inclined rail) wraps, and a direct fit can stop where those phases match at the wrong
+    /// rate (docs/gap-diagnosis.md).
+    fn screen_single(&self, e: EffectName, nom: &FittedSet) -> Option<FittedSet> {
+        let fit = |start: Option<&FittedSet>, subset| {
+            // Only the effect's own parameters (from `start` when it has them) are freed.
+            self.fit_set_with(
+                Some(nom),
+                true,
+                &[e],
+                start,
+                subset,
+                self.cfg.max_iterations,
+            )
+        };
+        let direct = fit(Some(nom), Subset::All);
         if e != EffectName::FinMisalignment {
             return direct;
         }
-        let staged = self
-            .fit_set(&[e], Some(nom), Subset::Channel(Stream::Gyro, 0))
-            .and_then(|g| self.fit_set(&[e], Some(&g), Subset::All));
+        let staged = fit(Some(nom), Subset::Channel(Stream::Gyro, 0))
+            .and_then(|g| fit(Some(&g), Subset::All));
         match (direct, staged) {
             (Some(d), Some(s)) => Some(if s.chi2 + s.chi2_prior < d.chi2 + d.chi2_prior {
                 s
@@ -406,8 +423,12 @@ impl Engine<'_> {
     }
 
     /// [`Self::fit_set`] with the effects of `hold` kept at its values (they and their
-    /// sigmas are carried into the result, their parameters counted in its `k`): the
-    /// conditional fit that screens a candidate against what is already explained.
+    /// sigmas are carried into the result, their parameters counted in its `k`), and its
+    /// calibration nuisance too: the conditional fit that screens a candidate against what is
+    /// already explained. Holding the 15 nuisance parameters (all but those the candidate
+    /// mirrors, [`mirrored_nuisance`]) makes a screen's Jacobian one column per candidate
+    /// parameter plus the launch shift instead of 16 more; the shortlisted candidates are then
+    /// refitted with everything free.
     fn fit_set_holding(
         &self,
         hold: Option<&FittedSet>,
@@ -416,6 +437,38 @@ impl Engine<'_> {
         subset: Subset,
         max_iterations: usize,
     ) -> Option<FittedSet> {
+        self.fit_set_with(hold, true, effects, start, subset, max_iterations)
+    }
+
+    /// The calibration nuisance and launch refinement of `fs` refitted with its effects held:
+    /// what a screen then holds (a joint fit can stop with the nuisance short of its optimum,
+    /// and a candidate screened against that would take the slack). No flight: the effects do
+    /// not change. `fs` itself when the refit is no better.
+    fn polish(&self, fs: &FittedSet) -> FittedSet {
+        match self.fit_set_with(
+            Some(fs),
+            false,
+            &[],
+            Some(fs),
+            Subset::All,
+            self.cfg.max_iterations,
+        ) {
+            Some(p) if p.chi2 + p.chi2_prior < fs.chi2 + fs.chi2_prior => p,
+            _ => fs.clone(),
+        }
+    }
+
+    /// [`Self::fit_set_holding`], holding the nuisance of `hold` too or not.
+    fn fit_set_with(
+        &self,
+        hold: Option<&FittedSet>,
+        hold_nuisance: bool,
+        effects: &[EffectName],
+        start: Option<&FittedSet>,
+        subset: Subset,
+        max_iterations: usize,
+    ) -> Option<FittedSet> {
+        let held_nuisance = hold.filter(|_| hold_nuisance).map(|h| h.nuisance.clone());
         let start_nuisance = start.map(|s| s.nuisance.as_slice());
         let start = start.map(|s| &s.effects);
         let mut params: Vec<Param> = Vec::new();
@@ -433,11 +486,22 @@ impl Engine<'_> {
             params.extend(ps);
         }
         let k: usize = sizes.iter().sum();
-        let start_nuisance = start_nuisance.unwrap_or(&[0.0; NUISANCE]);
-        for (p, v) in nuisance_params().iter_mut().zip(start_nuisance) {
-            p.prior_mean = *v;
-            params.push(p.clone());
+        // The nuisance parameters fitted: all, or (held) those the effects mirror.
+        let free_nuisance: Vec<usize> = match &held_nuisance {
+            None => (0..NUISANCE).collect(),
+            Some(_) => effects.iter().flat_map(|e| mirrored_nuisance(*e)).collect(),
+        };
+        let start_nuisance = held_nuisance
+            .as_deref()
+            .or(start_nuisance)
+            .unwrap_or(&[0.0; NUISANCE]);
+        let all_nuisance = nuisance_params();
+        for i in &free_nuisance {
+            let mut p = all_nuisance[*i].clone();
+            p.prior_mean = start_nuisance[*i];
+            params.push(p);
         }
+        let n_free = params.len();
         let held: EffectSet = hold.map(|h| h.effects.clone()).unwrap_or_default();
         let split = |p: &[f64]| -> EffectSet {
             let mut set = held.clone();
@@ -448,19 +512,26 @@ impl Engine<'_> {
             }
             set
         };
-        let make = |p: &[f64]| self.scenario(&split(p), &p[k..k + NUISANCE]).ok();
-        let r = self.fit_scenario_with(params, &make, subset, 1.0, max_iterations)?;
+        let start_nuisance = start_nuisance.to_vec();
+        let nuisance_of = |p: &[f64]| -> Vec<f64> {
+            let mut n = start_nuisance.clone();
+            for (j, i) in free_nuisance.iter().enumerate() {
+                n[*i] = p[k + j];
+            }
+            n
+        };
+        let make = |p: &[f64]| self.scenario(&split(p), &nuisance_of(p)).ok();
+        // MINPACK's patience counts evaluations in units of (parameters + 1): with the nuisance
+        // held, the same patience would be a real cap (a capped screen lost pairs,
+        // BENCHMARKS.md), so it keeps the budget of the fit with the nuisance free.
+        let patience = max_iterations * (k + NUISANCE + 2) / (n_free + 2);
+        let r = self.fit_scenario_with(params, &make, subset, 1.0, patience)?;
         let set = split(&r.params[..k]);
-        let nuisance = r.params[k..k + NUISANCE].to_vec();
-        let tau = r.params[k + NUISANCE];
+        let nuisance = nuisance_of(&r.params);
+        let tau = r.params[n_free];
         // Honest uncertainties: inflated by the misfit per sample and by the residuals'
         // correlation (n / n_eff).
-        let r_fit = self.residuals_of(
-            &make(&r.params[..k + NUISANCE])?,
-            r.params[k + NUISANCE],
-            subset,
-            false,
-        )?;
+        let r_fit = self.residuals_of(&make(&r.params[..n_free])?, tau, subset, false)?;
         let misfit = (r.chi2_data / r_fit.len().max(1) as f64).max(1.0);
         let infl = (misfit / effective_fraction(&r_fit)).sqrt();
         let mut sigma: Vec<Vec<f64>> = hold.map(|h| h.sigma.clone()).unwrap_or_default();
@@ -498,6 +569,18 @@ impl Engine<'_> {
 
 /// Number of nuisance parameters every model carries.
 const NUISANCE: usize = 15;
+
+/// The nuisance parameters ([`nuisance_params`]) an effect mirrors (the same reading error
+/// within the calibration's tolerance): a screen that holds the nuisance frees these with the
+/// candidate, or the candidate takes their share too and looks larger than it is.
+fn mirrored_nuisance(e: EffectName) -> std::ops::Range<usize> {
+    match e {
+        EffectName::AccelBias => 0..3,
+        EffectName::AccelScale => 3..6,
+        EffectName::SensorMisalignment => 6..9,
+        _ => 0..0,
+    }
+}
 
 /// The IMU's calibration residuals every model carries as nuisance parameters with the
 /// calibrated tolerances as priors (accelerometer bias 0.02 m/s^2, scale 0.2 %, misalignment
@@ -891,15 +974,27 @@ pub fn diagnose_with_series(
     let noise_nom = eng.residuals(&nom, Subset::All, true).unwrap_or_default();
     let rms_nom = rms(&noise_nom);
 
-    // Round 1: every candidate alone.
+    // Round 1: every candidate alone, screened with the nominal's calibration held; the
+    // strongest are then fitted with everything free from there (the rest keep their screen:
+    // a conditional fit, whose gain is a lower bound).
     let mut singles: Vec<(FittedSet, f64)> = Vec::new();
     for e in EffectName::ALL {
         if !applicable(e, nominal, log) {
             continue;
         }
-        if let Some(fs) = eng.fit_single(e, &nom) {
+        if let Some(fs) = eng.screen_single(e, &nom) {
             let d = nom.bic(f_eff) - fs.bic(f_eff);
             singles.push((fs, d));
+        }
+    }
+    singles.sort_by(|a, b| b.1.total_cmp(&a.1));
+    for (fs, d) in singles.iter_mut().take(cfg.shortlist_first) {
+        let e = fs.effects[0].0;
+        if let Some(full) = eng.fit_set(&[e], Some(fs), Subset::All) {
+            if full.chi2 + full.chi2_prior < fs.chi2 + fs.chi2_prior {
+                *d = nom.bic(f_eff) - full.bic(f_eff);
+                *fs = full;
+            }
         }
     }
     singles.sort_by(|a, b| b.1.total_cmp(&a.1));
@@ -929,6 +1024,9 @@ pub fn diagnose_with_series(
     while selected.len() < cfg.max_effects {
         // The current model's residuals, once per round (every candidate is judged
         // against them).
+        if !selected.is_empty() {
+            current = eng.polish(&current);
+        }
         let raw_cur = eng.raw_of(&current);
         // The residuals' correlation after the effects so far (gusts leave long correlated
         // runs that must not count as independent evidence).
@@ -1400,6 +1498,51 @@ mod tests {
         // Every other subset keeps all of a sample's channels.
         assert!((0..3).all(|k| Subset::All.has_channel(k)));
         assert!((0..3).all(|k| Subset::Streams(&[Stream::Gyro]).has_channel(k)));
+    }
+
+    #[test]
+    fn a_screen_frees_the_nuisance_an_effect_mirrors() {
+        // By name: the accelerometer's bias, scale and misalignment tolerances.
+        let names = |e| -> Vec<String> {
+            nuisance_params()[mirrored_nuisance(e)]
+                .iter()
+                .map(|p| p.name.clone())
+                .collect()
+        };
+        assert_eq!(
+            names(EffectName::AccelBias),
+            ["cal_bias_x_mps2", "cal_bias_y_mps2", "cal_bias_z_mps2"]
+        );
+        assert_eq!(
+            names(EffectName::AccelScale),
+            ["cal_scale_x", "cal_scale_y", "cal_scale_z"]
+        );
+        assert_eq!(
+            names(EffectName::SensorMisalignment),
+            [
+                "cal_misalignment_x_rad",
+                "cal_misalignment_y_rad",
+                "cal_misalignment_z_rad"
+            ]
+        );
+        assert!(names(EffectName::Drag).is_empty() && names(EffectName::Wind).is_empty());
+        // By what they do: the bias effect and its mirrored nuisance move the same reading.
+        let base = crate::gap::bench::bench_scenario().unwrap();
+        let b = [0.01, -0.02, 0.03];
+        let mut by_effect = base.clone();
+        EffectName::AccelBias.apply(&b, &mut by_effect).unwrap();
+        let mut n = vec![0.0; NUISANCE];
+        n[mirrored_nuisance(EffectName::AccelBias)].copy_from_slice(&b);
+        let mut by_nuisance = base.clone();
+        apply_nuisance(&n, &mut by_nuisance);
+        let (e, n, b0) = (
+            by_effect.sensors.accel.bias,
+            by_nuisance.sensors.accel.bias,
+            base.sensors.accel.bias,
+        );
+        for (k, bk) in b.iter().enumerate() {
+            assert!((e[k] - n[k]).abs() < 1e-15 && (e[k] - b0[k] - bk).abs() < 1e-15);
+        }
     }
 
     #[test]

@@ -109,6 +109,14 @@ impl Problem<'_> {
     }
 }
 
+/// MINPACK's convergence tolerances: the relative reduction of the sum of squares (`ftol`)
+/// and the relative step (`xtol`, in prior-sigma units) below which a fit stops. A sum of
+/// squares of 3,000 (a well-fitted flight) is then settled to 0.3, far inside the BIC margins
+/// that decide (10 and 20); at 1e-6 the fits took longer for no change the benchmark saw
+/// (BENCHMARKS.md).
+const FTOL: f64 = 1e-4;
+const XTOL: f64 = 1e-4;
+
 /// Forward-difference step in scaled units (a fraction of the prior sigma).
 const FD_STEP: f64 = 1e-3;
 
@@ -175,8 +183,8 @@ pub fn fit(
     };
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(max_iterations.max(1))
-        .with_ftol(1e-6)
-        .with_xtol(1e-6)
+        .with_ftol(FTOL)
+        .with_xtol(XTOL)
         .minimize(problem);
     let mut problem = problem;
     let converged = report.termination.was_successful();
