@@ -79,9 +79,10 @@ pub struct DiagnoseConfig {
     /// parameter).
     pub max_iterations: usize,
     /// The same for the conditional screen of the rounds after the first (it only ranks the
-    /// candidates; the strongest are then refitted with `max_iterations`). A real cap of as
-    /// many Jacobians instead cost pairs (30/50 against 40/50 named) and saved no time
-    /// (BENCHMARKS.md).
+    /// candidates; the strongest are then refitted with `max_iterations`), in units of the
+    /// parameter count of the fit with the nuisance free (a screen holds most of it). A real
+    /// cap of as many Jacobians instead cost pairs (30/50 against 40/50 named) and saved no
+    /// time (BENCHMARKS.md).
     pub screen_iterations: usize,
     pub align: AlignConfig,
 }
