@@ -630,21 +630,26 @@ fn run_inner(
 
 /// Parses `--gains kp,kq,kr` (three finite numbers, rad per rad/s).
 pub fn parse_gains(s: &str) -> Result<crate::Gains, String> {
+    let [k_p, k_q, k_r] = parse_numbers(s, "gains must be kp,kq,kr (three numbers)", "gain")?;
+    Ok(crate::Gains { k_p, k_q, k_r })
+}
+
+/// `N` comma-separated finite numbers; `usage` says what is expected (the error when the
+/// count is wrong), `item` names one (the error when one is not a finite number).
+fn parse_numbers<const N: usize>(s: &str, usage: &str, item: &str) -> Result<[f32; N], String> {
     let v: Vec<&str> = s.split(',').map(str::trim).collect();
-    let [p, q, r] = v.as_slice() else {
-        return Err(format!("gains must be kp,kq,kr (three numbers), got `{s}`"));
-    };
-    let num = |x: &str| {
-        x.parse::<f32>()
+    if v.len() != N {
+        return Err(format!("{usage}, got `{s}`"));
+    }
+    let mut out = [0.0f32; N];
+    for (o, x) in out.iter_mut().zip(&v) {
+        *o = x
+            .parse::<f32>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("gain `{x}` is not a finite number"))
-    };
-    Ok(crate::Gains {
-        k_p: num(p)?,
-        k_q: num(q)?,
-        k_r: num(r)?,
-    })
+            .ok_or_else(|| format!("{item} `{x}` is not a finite number"))?;
+    }
+    Ok(out)
 }
 
 /// Loads a sequence file into a table; errors name the file and line.
@@ -870,20 +875,12 @@ mod tests {
 
 /// `--trim-deg a,b,c,d`: four trims in degrees, fins A-D, as radians.
 pub fn parse_trims_deg(s: &str) -> Result<[f32; 4], String> {
-    let v: Vec<&str> = s.split(',').map(str::trim).collect();
-    let [a, b, c, d] = v.as_slice() else {
-        return Err(format!(
-            "trims must be four angles a,b,c,d in degrees (fins A-D), got `{s}`"
-        ));
-    };
-    let deg = |x: &str| {
-        x.parse::<f32>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .map(f32::to_radians)
-            .ok_or_else(|| format!("trim `{x}` is not a finite number of degrees"))
-    };
-    Ok([deg(a)?, deg(b)?, deg(c)?, deg(d)?])
+    let deg: [f32; 4] = parse_numbers(
+        s,
+        "trims must be four angles a,b,c,d in degrees (fins A-D)",
+        "trim (degrees)",
+    )?;
+    Ok(deg.map(f32::to_radians))
 }
 
 /// A fin letter (A-D, either case) as its index.

@@ -161,8 +161,12 @@ pub fn connect(
     if protocol == ProtocolKind::Postcard {
         let t0 = clock.now_ns();
         while counters.board_hello_version.load(Ordering::Acquire) == 0 {
-            if clock.now_ns() - t0 > 3_000_000_000 {
-                anyhow::bail!("no Hello from the board within 3 s on {spec}");
+            let timeout = crate::hil::HELLO_TIMEOUT;
+            if clock.now_ns().saturating_sub(t0) > timeout.as_nanos() as u64 {
+                anyhow::bail!(
+                    "no Hello from the board within {} s on {spec}",
+                    timeout.as_secs()
+                );
             }
             tx.poll_hello(clock.now_ns());
             rx.poll(Duration::from_millis(2), &mut |_| {});
