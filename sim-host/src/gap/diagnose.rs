@@ -383,7 +383,7 @@ impl Engine<'_> {
         start: Option<&FittedSet>,
         subset: Subset,
     ) -> Option<FittedSet> {
-        self.fit_set_holding(None, effects, start, subset, self.cfg.max_iterations)
+        self.fit_set_holding(None, false, effects, start, subset, self.cfg.max_iterations)
     }
 
     /// One effect alone on every sample, from `nom`, as a screen: with the calibration
@@ -398,7 +398,7 @@ impl Engine<'_> {
     fn screen_single(&self, e: EffectName, nom: &FittedSet) -> Option<FittedSet> {
         let fit = |start: Option<&FittedSet>, subset| {
             // Only the effect's own parameters (from `start` when it has them) are freed.
-            self.fit_set_with(
+            self.fit_set_holding(
                 Some(nom),
                 true,
                 &[e],
@@ -423,30 +423,12 @@ impl Engine<'_> {
         }
     }
 
-    /// [`Self::fit_set`] with the effects of `hold` kept at its values (they and their
-    /// sigmas are carried into the result, their parameters counted in its `k`), and its
-    /// calibration nuisance too: the conditional fit that screens a candidate against what is
-    /// already explained. Holding the 15 nuisance parameters (all but those the candidate
-    /// mirrors, [`mirrored_nuisance`]) makes a screen's Jacobian one column per candidate
-    /// parameter plus the launch shift instead of 16 more; the shortlisted candidates are then
-    /// refitted with everything free.
-    fn fit_set_holding(
-        &self,
-        hold: Option<&FittedSet>,
-        effects: &[EffectName],
-        start: Option<&FittedSet>,
-        subset: Subset,
-        max_iterations: usize,
-    ) -> Option<FittedSet> {
-        self.fit_set_with(hold, true, effects, start, subset, max_iterations)
-    }
-
     /// The calibration nuisance and launch refinement of `fs` refitted with its effects held:
     /// what a screen then holds (a joint fit can stop with the nuisance short of its optimum,
     /// and a candidate screened against that would take the slack). No flight: the effects do
     /// not change. `fs` itself when the refit is no better.
     fn polish(&self, fs: &FittedSet) -> FittedSet {
-        match self.fit_set_with(
+        match self.fit_set_holding(
             Some(fs),
             false,
             &[],
@@ -459,8 +441,14 @@ impl Engine<'_> {
         }
     }
 
-    /// [`Self::fit_set_holding`], holding the nuisance of `hold` too or not.
-    fn fit_set_with(
+    /// [`Self::fit_set`] with the effects of `hold` kept at its values (they and their
+    /// sigmas are carried into the result, their parameters counted in its `k`), and with
+    /// `hold_nuisance` its calibration nuisance too: the conditional fit that screens a
+    /// candidate against what is already explained. Holding the 15 nuisance parameters (all
+    /// but those the candidate mirrors, [`mirrored_nuisance`]) makes a screen's Jacobian one
+    /// column per candidate parameter plus the launch shift instead of 16 more; the
+    /// shortlisted candidates are then refitted with everything free.
+    fn fit_set_holding(
         &self,
         hold: Option<&FittedSet>,
         hold_nuisance: bool,
@@ -1055,6 +1043,7 @@ pub fn diagnose_with_series(
                 }
                 let Some(fs) = eng.fit_set_holding(
                     Some(&current),
+                    true,
                     &[e],
                     None,
                     Subset::All,
