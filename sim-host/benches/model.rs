@@ -12,6 +12,8 @@
 //!   adaptive Dormand-Prince at RocketPy's rtol 1e-6 (default step bound 0.1 s, and
 //!   unbounded like RocketPy's), at rtol 1e-7 (about RocketPy's accuracy at 1e-6), and with
 //!   fixed-step RK4 at 1 kHz.
+//! - `fit-flight`: one flight of the gap diagnosis' fitted model (`gap::predict`), with the
+//!   fitting step schedule and with the fine one it replaced.
 //! - the report (bench mode only, not Criterion): the same flights timed one by one (median
 //!   of individual flights, as `bench/rocketpy/calisto.py` times RocketPy), the apogees of a
 //!   tolerance and step-rate sweep against the converged reference, the step counts, and a
@@ -224,6 +226,30 @@ fn bench_flight(c: &mut Criterion) {
             b.iter_batched(
                 || model.clone(),
                 |m| fly_to_apogee(m, &site, &o),
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+/// One flight of the diagnosis' fitted model (`gap::predict::fly_truths_scheduled`): the
+/// bench's ELEKTRON I on its 85-deg rail to apogee + 1.5 s at 250 Hz, with the fitting step
+/// schedule and with the fine one it replaced.
+fn bench_fit_flight(c: &mut Criterion) {
+    use sim_host::gap::predict::{fly_truths_scheduled, StepSchedule};
+    let sc = sim_host::gap::bench::bench_scenario().expect("bench scenario");
+    let vehicle = sc.build_vehicle().expect("bench vehicle");
+    let mut g = c.benchmark_group("fit-flight");
+    g.sample_size(30);
+    for (name, sch) in [
+        ("fitting", StepSchedule::FITTING),
+        ("fine", StepSchedule::FINE),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                || vehicle.clone(),
+                |v| fly_truths_scheduled(v, &sc.site, &sc.sensors, 250.0, 7.6, sch),
                 BatchSize::SmallInput,
             )
         });
@@ -516,6 +542,7 @@ fn main() {
     let mut c = Criterion::default().configure_from_args();
     bench_step(&mut c);
     bench_flight(&mut c);
+    bench_fit_flight(&mut c);
     c.final_summary();
     if bench_mode && std::env::var_os("SIM_BENCH_NO_REPORT").is_none() {
         report();

@@ -29,8 +29,9 @@ use std::rc::Rc;
 #[derive(Clone, Debug)]
 pub struct DiagnoseConfig {
     /// RK4 rate of the fitted model (the generator of synthetic logs flies finer). Under thrust
-    /// [`super::predict`] sub-steps 8 times finer: at 500 Hz throughout, the pitch-over after an
-    /// inclined rail is off enough to look like rail friction.
+    /// [`super::predict`] sub-steps 4 to 8 times finer (at 500 Hz throughout, the pitch-over
+    /// after an inclined rail is off enough to look like rail friction), and in a slow coast
+    /// it takes double steps ([`super::predict::StepSchedule::FITTING`]).
     pub fit_rate_hz: f64,
     /// Data after apogee + this are not fitted (the fall is dominated by what the model does
     /// not try to capture: tumbling, the ground).

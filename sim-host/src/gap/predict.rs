@@ -6,6 +6,7 @@
 //! channel at any time since launch by linear interpolation, shifted by the stream's latency.
 //! The latency is continuous (not rounded to the step as [`crate::sensors::Sensors`] does) so
 //! that a fit sees a smooth dependence on it.
+use crate::model::dynamics::Mode;
 use crate::model::frames;
 use crate::model::sequence::Commands;
 use crate::model::sim::{EventKind, Flight, SiteConfig};
@@ -126,10 +127,49 @@ impl SuiteErrors {
     }
 }
 
-/// RK4 sub-steps per fitting step on the rail, in the water phase and in the air pulse's
-/// first blast (its long weak tail is smooth).
-const POWERED_SUBSTEPS: usize = 8;
+/// How [`fly_truths`] steps through the phases of a flight.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepSchedule {
+    /// RK4 sub-steps per fitting step on the rail.
+    pub rail_substeps: usize,
+    /// ...in the water phase and in the air pulse's first [`AIR_BLAST_S`] (its long weak tail
+    /// is smooth).
+    pub powered_substeps: usize,
+    /// ...in the step in which the water runs out, flown again: the thrust jumps inside it.
+    pub water_out_substeps: usize,
+    /// After the blast one RK4 step spans this many fitting steps, whose truths are linear
+    /// between its ends, while the body turns by less than [`STRIDE_MAX_TURN_RAD`] over it.
+    pub coast_stride: usize,
+}
+
+impl StepSchedule {
+    /// The diagnosis' schedule. Two sub-steps are too few for the blast (25 m/s^2 off);
+    /// four are enough (the `fitting_schedule_stays_near_the_fine_one` test). On the rail
+    /// eight: the speed it leaves sets the pitch-over on an inclined rail (with four, one
+    /// `rail_friction` of the bench's pairs went unnamed). How far RK4 smears the water-out
+    /// jump shows in the roll of a rolling flight (the residual over the noise in
+    /// `the_anti_alias_filters_delay_is_modelled...`: 1.075 with 4 sub-steps, 0.990 with 8;
+    /// 0.997, 1.016 and 1.029 with 16, 32 and 64, against the generator's 5 kHz).
+    pub const FITTING: StepSchedule = StepSchedule {
+        rail_substeps: 8,
+        powered_substeps: 4,
+        water_out_substeps: 8,
+        coast_stride: 2,
+    };
+    /// The schedule of the diagnosis before 2026-12-21 (what `diagnose-bench` measured
+    /// until then): eight sub-steps under thrust, single steps after.
+    pub const FINE: StepSchedule = StepSchedule {
+        rail_substeps: 8,
+        powered_substeps: 8,
+        water_out_substeps: 8,
+        coast_stride: 1,
+    };
+}
+
 const AIR_BLAST_S: f64 = 0.2;
+/// A vector linear across a turn by theta is off by up to theta^2 / 8 of its length: under
+/// 0.07 uT of a 50 uT field.
+const STRIDE_MAX_TURN_RAD: f64 = 0.1;
 
 /// Fly `vehicle` from `site` with the fins neutral, RK4 at `rate_hz`, for `t_end_s` seconds
 /// since launch or to impact, and keep the IMU truth of every step.
@@ -139,6 +179,25 @@ pub fn fly_truths(
     sensors: &SensorsConfig,
     rate_hz: f64,
     t_end_s: f64,
+) -> Result<Truths, String> {
+    fly_truths_scheduled(
+        vehicle,
+        site,
+        sensors,
+        rate_hz,
+        t_end_s,
+        StepSchedule::FITTING,
+    )
+}
+
+/// [`fly_truths`] with a given step schedule.
+pub fn fly_truths_scheduled(
+    vehicle: Vehicle,
+    site: &SiteConfig,
+    sensors: &SensorsConfig,
+    rate_hz: f64,
+    t_end_s: f64,
+    sch: StepSchedule,
 ) -> Result<Truths, String> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(format!("fit rate: must be > 0 Hz, got {rate_hz}"));
@@ -171,18 +230,32 @@ pub fn fly_truths(
             (Some(Phase::AirPulse), Some(t)) => flight.t_s - t,
             _ => 0.0,
         };
-        let powered = flight.mode == crate::model::dynamics::Mode::Rail
-            || flight.loads.phase == Some(Phase::WaterPhase)
-            || (flight.loads.phase == Some(Phase::AirPulse) && air_s < AIR_BLAST_S);
-        let substeps = if powered { POWERED_SUBSTEPS } else { 1 };
+        let on_rail = flight.mode == crate::model::dynamics::Mode::Rail;
+        let water = flight.loads.phase == Some(Phase::WaterPhase);
+        let powered = water || (flight.loads.phase == Some(Phase::AirPulse) && air_s < AIR_BLAST_S);
+        let last = imu[imu.len() - 1];
+        let turn_rad = Vector3::from(last.gyro_radps).norm() * sch.coast_stride as f64 * h_s;
+        let (substeps, stride) = if on_rail {
+            (sch.rail_substeps, 1)
+        } else if powered {
+            (sch.powered_substeps, 1)
+        } else if turn_rad <= STRIDE_MAX_TURN_RAD {
+            (1, sch.coast_stride.min(n_max - imu.len()).max(1))
+        } else {
+            (1, 1)
+        };
         // The mode the last sub-step was flown in: its end loads are the truth's unless an
         // event (rail exit, landing) changed the mode.
-        let mut mode = flight.mode;
-        for _ in 0..substeps {
-            mode = flight.mode;
-            flight.step_rk4(h_s / substeps as f64, &cmd);
+        let span_s = h_s * stride as f64;
+        let before = water.then(|| flight.clone());
+        let mut mode = fly_substeps(&mut flight, substeps, span_s, &cmd);
+        if let Some(b) = before {
+            if flight.loads.phase != Some(Phase::WaterPhase) {
+                flight = b;
+                mode = fly_substeps(&mut flight, sch.water_out_substeps, span_s, &cmd);
+            }
         }
-        n += 1;
+        n += stride;
         flight.t_s = n as f64 * h_s;
         if !flight.x.0.iter().all(|v| v.is_finite()) {
             return Err(format!(
@@ -196,7 +269,11 @@ pub fn fly_truths(
         } else {
             Truth::from_flight(&flight)
         };
-        imu.push(at_imu(&truth));
+        let end = at_imu(&truth);
+        for k in 1..stride {
+            imu.push(last.lerp(&end, k as f64 / stride as f64));
+        }
+        imu.push(end);
     }
     let phases = Phases {
         rail_exit_s: flight.event_time(EventKind::RailExit),
@@ -211,6 +288,16 @@ pub fn fly_truths(
         pad,
         phases,
     })
+}
+
+/// `substeps` RK4 steps over `span_s`; the mode the last one was flown in.
+fn fly_substeps(flight: &mut Flight, substeps: usize, span_s: f64, cmd: &Commands) -> Mode {
+    let mut mode = flight.mode;
+    for _ in 0..substeps {
+        mode = flight.mode;
+        flight.step_rk4(span_s / substeps as f64, cmd);
+    }
+    mode
 }
 
 /// The IMU at rest on the pad: the specific force of a body turning with the Earth,
@@ -346,5 +433,61 @@ mod tests {
         assert_eq!(p.phase_at((w + e) / 2.0), "air_pulse");
         assert_eq!(p.phase_at(a), "coast");
         assert!(p.impact_s.is_some());
+    }
+
+    /// The largest difference of each stream's truth (accel, gyro, mag) between the fitting
+    /// schedule and the fine one, both at 250 Hz, up to apogee + 1.5 s, outside the
+    /// transients the diagnosis does not fit; and the fastest body rate.
+    fn schedule_error(sc: &crate::gap::effects::Scenario) -> ([f64; 3], f64) {
+        let fly = |sch: StepSchedule| {
+            let v = sc.build_vehicle().unwrap();
+            fly_truths_scheduled(v, &sc.site, &sc.sensors, 250.0, 7.6, sch).unwrap()
+        };
+        let (coarse, fine) = (fly(StepSchedule::FITTING), fly(StepSchedule::FINE));
+        let mut worst = [0.0f64; 3];
+        let mut rate_radps = 0.0f64;
+        let p = fine.phases;
+        let events = [Some(0.0), p.water_out_s, p.thrust_end_s];
+        for (k, (c, f)) in coarse.imu.iter().zip(&fine.imu).enumerate() {
+            // The diagnosis does not fit the IMU within 30 ms of these steps.
+            let t_s = k as f64 * coarse.h_s;
+            if events.iter().flatten().any(|e| (t_s - e).abs() < 0.03) {
+                continue;
+            }
+            rate_radps = rate_radps.max(Vector3::from(f.gyro_radps).norm());
+            let d = |a: [f64; 3], b: [f64; 3]| (Vector3::from(a) - Vector3::from(b)).norm();
+            let e = [
+                d(c.accel_mps2, f.accel_mps2),
+                d(c.gyro_radps, f.gyro_radps),
+                d(c.mag_ut, f.mag_ut),
+            ];
+            for i in 0..3 {
+                worst[i] = worst[i].max(e[i]);
+            }
+        }
+        (worst, rate_radps)
+    }
+
+    #[test]
+    fn fitting_schedule_stays_near_the_fine_one() {
+        // The fitting schedule (4 sub-steps under thrust, a double step in the coast while
+        // the body turns slowly) against the fine one (8 sub-steps under thrust, single
+        // steps after) that the diagnosis was first measured with, on the bench's 85-deg
+        // rail: nominal, and with the bench's largest fin offset (3 deg: a roll of 32 rad/s,
+        // where the coast keeps single steps). The bounds are a fifth of each stream's
+        // per-sample noise in the built-in suite (0.036 m/s^2, 0.0041 rad/s) and 0.15 uT
+        // for the magnetometer (its LSB).
+        use crate::gap::effects::{EffectName, Scenario};
+        let mut sc = Scenario::load("elektron-1", None, None).unwrap();
+        sc.site.rail_elevation_deg = 85.0;
+        let mut fin = sc.clone();
+        EffectName::FinMisalignment.apply(&[3.0], &mut fin).unwrap();
+        for (label, sc) in [("nominal", sc), ("fin 3 deg", fin)] {
+            let ([a, g, m], rate_radps) = schedule_error(&sc);
+            eprintln!("{label}: accel {a:.5} m/s^2, gyro {g:.6} rad/s, mag {m:.4} uT, rate {rate_radps:.1}");
+            assert!(a < 0.036 / 5.0, "{label}: accel {a}");
+            assert!(g < 0.0041 / 5.0, "{label}: gyro {g}");
+            assert!(m < 0.15, "{label}: mag {m}");
+        }
     }
 }

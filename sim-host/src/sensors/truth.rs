@@ -124,4 +124,18 @@ impl ImuTruth {
             temperature_c: t.temperature_k - 273.15,
         }
     }
+
+    /// The truth a fraction `w` of the way from `self` to `b`, every field linear.
+    pub fn lerp(&self, b: &ImuTruth, w: f64) -> ImuTruth {
+        let l = |x: f64, y: f64| x + (y - x) * w;
+        let l3 = |x: [f64; 3], y: [f64; 3]| [l(x[0], y[0]), l(x[1], y[1]), l(x[2], y[2])];
+        ImuTruth {
+            t_s: l(self.t_s, b.t_s),
+            accel_mps2: l3(self.accel_mps2, b.accel_mps2),
+            gyro_radps: l3(self.gyro_radps, b.gyro_radps),
+            mag_ut: l3(self.mag_ut, b.mag_ut),
+            pressure_pa: l(self.pressure_pa, b.pressure_pa),
+            temperature_c: l(self.temperature_c, b.temperature_c),
+        }
+    }
 }
