@@ -379,21 +379,22 @@ impl Board {
     }
 
     /// Answer an actuator test received at board time `now_us` (module docs): refused after
-    /// the launch, in failsafe, or (the controller check) outside rate damping; `hold_ms = 0`
-    /// ends a test in progress. Values out of range (which the decoders refuse) are refused
-    /// as the closest reason rather than panicking.
+    /// the launch, in failsafe, with values out of range (which the decoders refuse), or (the
+    /// controller check) outside rate damping; `hold_ms = 0` ends a test in progress.
     pub fn on_actuator_test(&mut self, t: &ActuatorTest, now_us: u64) -> ActuatorTestAck {
         use actuator_test::result::*;
         let result = if self.detector.launched() {
             REFUSED_LAUNCHED
         } else if self.failsafe {
             REFUSED_FAILSAFE
+        } else if t.check().is_err() {
+            REFUSED_INVALID
         } else if t.fin >= actuator_test::CONTROLLER && self.controller.mode != Mode::RateDamping {
             REFUSED_NOT_DAMPING
         } else {
             ACCEPTED
         };
-        if result == ACCEPTED && t.check().is_ok() {
+        if result == ACCEPTED {
             inc(&mut self.counters.actuator_tests);
             self.test =
                 (t.hold_ms > 0).then(|| (*t, now_us.saturating_add(u64::from(t.hold_ms) * 1000)));
@@ -1006,10 +1007,23 @@ mod tests {
                 .result,
             REFUSED_NOT_DAMPING
         );
-        // Out-of-range values (the decoders refuse them) never panic nor move a fin.
+        // Out-of-range values (the decoders refuse them) are refused, never panic nor move a
+        // fin; a valid request is then accepted.
+        let refused = b.counters().actuator_tests_refused;
         let ack = b.on_actuator_test(&test_req(200, f32::NAN, 60_000), 600_002);
         assert_eq!(ack.fin, actuator_test::CONTROLLER);
+        assert_eq!(ack.result, REFUSED_INVALID);
         assert!(!b.in_actuator_test());
+        for bad in [test_req(1, 1.5, 100), test_req(1, 0.5, 60_000)] {
+            assert_eq!(b.on_actuator_test(&bad, 600_003).result, REFUSED_INVALID);
+            assert!(!b.in_actuator_test());
+        }
+        assert_eq!(b.counters().actuator_tests_refused, refused + 3);
+        assert_eq!(
+            b.on_actuator_test(&test_req(1, 0.5, 100), 600_004).result,
+            ACCEPTED
+        );
+        assert!(b.in_actuator_test());
     }
 
     #[test]

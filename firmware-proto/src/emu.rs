@@ -319,7 +319,8 @@ impl Emu<'_> {
                 0 => "accepted",
                 1 => "refused: launched",
                 2 => "refused: failsafe",
-                _ => "refused: not in rate damping",
+                3 => "refused: not in rate damping",
+                _ => "refused: a value out of range",
             }
         ));
     }

@@ -462,19 +462,21 @@ pub fn command_long_to_actuator_test(
 
 /// The COMMAND_ACK result of an ActuatorTestAck code: ACCEPTED; DENIED (launched: for the
 /// rest of the flight); TEMPORARILY_REJECTED (failsafe: until frames resume); UNSUPPORTED
-/// (controller check on a board not in rate damping).
+/// (controller check on a board not in rate damping); FAILED (a value out of range, as the
+/// emulator answers a COMMAND_LONG that does not decode).
 fn mav_result(code: u8) -> MavResult {
     use actuator_test::result::*;
     match code {
         ACCEPTED => MavResult::MAV_RESULT_ACCEPTED,
         REFUSED_LAUNCHED => MavResult::MAV_RESULT_DENIED,
         REFUSED_FAILSAFE => MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
-        _ => MavResult::MAV_RESULT_UNSUPPORTED,
+        REFUSED_NOT_DAMPING => MavResult::MAV_RESULT_UNSUPPORTED,
+        _ => MavResult::MAV_RESULT_FAILED,
     }
 }
 
 /// ActuatorTestAck to the board's COMMAND_ACK: `command` 310, `result` per the code (see
-/// `mav_result`: ACCEPTED, DENIED, TEMPORARILY_REJECTED, UNSUPPORTED), `result_param2` = the
+/// `mav_result`: ACCEPTED, DENIED, TEMPORARILY_REJECTED, UNSUPPORTED, FAILED), `result_param2` = the
 /// request's fin (0..=4), `progress` 0, addressed to the host (255/190).
 pub fn actuator_test_ack_to_command_ack(a: &ActuatorTestAck) -> COMMAND_ACK_DATA {
     COMMAND_ACK_DATA {
@@ -502,6 +504,7 @@ pub fn command_ack_to_actuator_test_ack(
         MavResult::MAV_RESULT_DENIED => REFUSED_LAUNCHED,
         MavResult::MAV_RESULT_TEMPORARILY_REJECTED => REFUSED_FAILSAFE,
         MavResult::MAV_RESULT_UNSUPPORTED => REFUSED_NOT_DAMPING,
+        MavResult::MAV_RESULT_FAILED => REFUSED_INVALID,
         other => return Err(ActuatorTestError::Result(other)),
     };
     let fin = u8::try_from(c.result_param2)

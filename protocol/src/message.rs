@@ -49,8 +49,11 @@ pub mod actuator_test {
         pub const REFUSED_FAILSAFE: u8 = 2;
         /// Refused: the controller check asked of a board whose mode is not rate damping.
         pub const REFUSED_NOT_DAMPING: u8 = 3;
+        /// Refused: a value out of range ([`super::super::ActuatorTest::check`]). Both
+        /// decoders refuse such a request, so only a caller of the board core can send one.
+        pub const REFUSED_INVALID: u8 = 4;
         /// The largest code defined.
-        pub const LAST: u8 = REFUSED_NOT_DAMPING;
+        pub const LAST: u8 = REFUSED_INVALID;
     }
 }
 

@@ -313,6 +313,7 @@ fn refusal(r: u8) -> &'static str {
         actuator_test::result::REFUSED_NOT_DAMPING => {
             "refused: the board is not in rate-damping mode"
         }
+        actuator_test::result::REFUSED_INVALID => "refused: a value out of range",
         _ => "accepted",
     }
 }
