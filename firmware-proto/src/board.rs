@@ -27,8 +27,9 @@
 //! # Actuator tests (on the pad only)
 //!
 //! An [`ActuatorTest`] ([`Board::on_actuator_test`]) is answered at once with an
-//! [`ActuatorTestAck`]: refused once the launch is detected (for the rest of the run) or in
-//! failsafe, and the controller check refused unless the mode is rate damping. Accepted, it
+//! [`ActuatorTestAck`]: refused once the launch is detected (for the rest of the run), in
+//! failsafe or with a value out of range, and the controller check refused unless the mode
+//! is rate damping. Accepted, it
 //! drives the answers to the sensor frames that arrive within `hold_ms` of board time: fin
 //! `n` at `trim + target (max_fin_rad - |trim|)` and the other fins at their trims, or, for
 //! the controller check, all four fins from the rate-damping mix of the frames' gyro (which
