@@ -29,11 +29,11 @@
 //! An [`ActuatorTest`] ([`Board::on_actuator_test`]) is answered at once with an
 //! [`ActuatorTestAck`]: refused once the launch is detected (for the rest of the run), in
 //! failsafe or with a value out of range, and the controller check refused unless the mode
-//! is rate damping. Accepted, it
-//! drives the answers to the sensor frames that arrive within `hold_ms` of board time: fin
-//! `n` at `trim + target (max_fin_rad - |trim|)` and the other fins at their trims, or, for
-//! the controller check, all four fins from the rate-damping mix of the frames' gyro (which
-//! in flight waits for the launch). Those answers carry the `ACTUATOR_TEST` status bit.
+//! is rate damping. Accepted, it drives the answers to the sensor frames that arrive within
+//! `hold_ms` of board time: fin `n` at `trim + target (max_fin_rad - |trim|)` and the other
+//! fins at their trims, or, for the controller check, all four fins from the rate-damping
+//! mix of the frames' gyro (which in flight waits for the launch). Those answers carry the
+//! `ACTUATOR_TEST` status bit.
 //! Then the board is back in its mode. A detected launch, the failsafe, a new run or a
 //! request with `hold_ms = 0` end a test at once. The launch detector and the recovery
 //! detector see every frame as usual during a test.

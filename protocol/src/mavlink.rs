@@ -476,8 +476,9 @@ fn mav_result(code: u8) -> MavResult {
 }
 
 /// ActuatorTestAck to the board's COMMAND_ACK: `command` 310, `result` per the code (see
-/// `mav_result`: ACCEPTED, DENIED, TEMPORARILY_REJECTED, UNSUPPORTED, FAILED), `result_param2` = the
-/// request's fin (0..=4), `progress` 0, addressed to the host (255/190).
+/// `mav_result`: ACCEPTED, DENIED, TEMPORARILY_REJECTED, UNSUPPORTED, FAILED),
+/// `result_param2` = the request's fin (0..=4), `progress` 0, addressed to the host
+/// (255/190).
 pub fn actuator_test_ack_to_command_ack(a: &ActuatorTestAck) -> COMMAND_ACK_DATA {
     COMMAND_ACK_DATA {
         command: MavCmd::MAV_CMD_ACTUATOR_TEST,

@@ -230,7 +230,7 @@ pub fn fly_truths_scheduled(
             (Some(Phase::AirPulse), Some(t)) => flight.t_s - t,
             _ => 0.0,
         };
-        let on_rail = flight.mode == crate::model::dynamics::Mode::Rail;
+        let on_rail = flight.mode == Mode::Rail;
         let water = flight.loads.phase == Some(Phase::WaterPhase);
         let powered = water || (flight.loads.phase == Some(Phase::AirPulse) && air_s < AIR_BLAST_S);
         let last = imu[imu.len() - 1];
@@ -240,7 +240,7 @@ pub fn fly_truths_scheduled(
         } else if powered {
             (sch.powered_substeps, 1)
         } else if turn_rad <= STRIDE_MAX_TURN_RAD {
-            (1, sch.coast_stride.min(n_max - imu.len()).max(1))
+            (1, sch.coast_stride.min(n_max - imu.len()))
         } else {
             (1, 1)
         };
@@ -470,9 +470,10 @@ mod tests {
 
     #[test]
     fn fitting_schedule_stays_near_the_fine_one() {
-        // The fitting schedule (4 sub-steps under thrust, a double step in the coast while
-        // the body turns slowly) against the fine one (8 sub-steps under thrust, single
-        // steps after) that the diagnosis was first measured with, on the bench's 85-deg
+        // The fitting schedule (8 sub-steps on the rail and at the water-out, 4 in the rest
+        // of the water phase and the blast, a double step in the coast while the body turns
+        // slowly) against the fine one (8 sub-steps under thrust, single steps after) that
+        // the diagnosis was first measured with, on the bench's 85-deg
         // rail: nominal, and with the bench's largest fin offset (3 deg: a roll of 32 rad/s,
         // where the coast keeps single steps). The bounds are a fifth of each stream's
         // per-sample noise in the built-in suite (0.036 m/s^2, 0.0041 rad/s) and 0.15 uT
