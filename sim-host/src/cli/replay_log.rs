@@ -160,8 +160,8 @@ pub fn connect(
     let mut board_hello = None;
     if protocol == ProtocolKind::Postcard {
         let t0 = clock.now_ns();
+        let timeout = crate::hil::HELLO_TIMEOUT;
         while counters.board_hello_version.load(Ordering::Acquire) == 0 {
-            let timeout = crate::hil::HELLO_TIMEOUT;
             if clock.now_ns().saturating_sub(t0) > timeout.as_nanos() as u64 {
                 anyhow::bail!(
                     "no Hello from the board within {} s on {spec}",

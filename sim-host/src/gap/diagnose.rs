@@ -415,11 +415,7 @@ impl Engine<'_> {
         let staged = fit(Some(nom), Subset::Channel(Stream::Gyro, 0))
             .and_then(|g| fit(Some(&g), Subset::All));
         match (direct, staged) {
-            (Some(d), Some(s)) => Some(if s.chi2 + s.chi2_prior < d.chi2 + d.chi2_prior {
-                s
-            } else {
-                d
-            }),
+            (Some(d), Some(s)) => Some(if s.objective() < d.objective() { s } else { d }),
             (d, s) => d.or(s),
         }
     }
@@ -437,7 +433,7 @@ impl Engine<'_> {
             Subset::All,
             self.cfg.max_iterations,
         ) {
-            Some(p) if p.chi2 + p.chi2_prior < fs.chi2 + fs.chi2_prior => p,
+            Some(p) if p.objective() < fs.objective() => p,
             _ => fs.clone(),
         }
     }
@@ -669,6 +665,11 @@ struct FittedSet {
 }
 
 impl FittedSet {
+    /// What the fit minimised: the data's chi-square plus the priors' penalty.
+    fn objective(&self) -> f64 {
+        self.chi2 + self.chi2_prior
+    }
+
     /// BIC with an effective sample count: `f chi2 + k ln(f n)` (f = n_eff / n), plus the
     /// priors' penalty.
     fn bic(&self, f_eff: f64) -> f64 {
@@ -981,7 +982,7 @@ pub fn diagnose_with_series(
     for (fs, d) in singles.iter_mut().take(cfg.shortlist_first) {
         let e = fs.effects[0].0;
         if let Some(full) = eng.fit_set(&[e], Some(fs), Subset::All) {
-            if full.chi2 + full.chi2_prior < fs.chi2 + fs.chi2_prior {
+            if full.objective() < fs.objective() {
                 *d = nom.bic(f_eff) - full.bic(f_eff);
                 *fs = full;
             }
